@@ -1,0 +1,1 @@
+"""Dataset formats and converters (TO-Scene, ...). Imports no torch outside `loaders.torch`."""

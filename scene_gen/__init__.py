@@ -1,0 +1,1 @@
+"""Synthetic tabletop scenes: assets, scene composition, sensor simulation, fusion, dataset runs."""

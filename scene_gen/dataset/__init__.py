@@ -1,0 +1,1 @@
+"""Dataset runs: configs, presets and the per-scene pipeline."""

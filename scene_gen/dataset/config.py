@@ -1,0 +1,126 @@
+"""The configuration of `tabletop generate`, its presets, and how they are resolved.
+
+Precedence (later wins): field defaults <- preset file <- `--config FILE` <- `KEY=VALUE` overrides.
+Every key is checked: an unknown key or an invalid value is a ConfigError naming the dotted key.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+from toolkit.config import (
+    check,
+    in_range,
+    load_config,
+    ordered_pair,
+    positive,
+    read_yaml_mapping,
+)
+from toolkit.errors import ConfigError
+
+
+@dataclass(frozen=True)
+class SceneConfig:
+    """What goes on the table. Lengths in metres."""
+
+    num_objects: tuple[int, int] = field(default=(3, 6), metadata=ordered_pair(1, 64))
+    classes: tuple[str, ...] = ("book", "can", "bowl", "mug", "plate", "file_box")
+    table_size_x: tuple[float, float] = field(default=(0.9, 1.4), metadata=ordered_pair(0.3, 3.0))
+    table_size_y: tuple[float, float] = field(default=(0.6, 0.9), metadata=ordered_pair(0.3, 3.0))
+    table_height: tuple[float, float] = field(default=(0.68, 0.78), metadata=ordered_pair(0.3, 1.5))
+    min_gap: float = field(default=0.01, metadata=in_range(0.0, 0.5))
+    edge_margin: float = field(default=0.03, metadata=in_range(0.0, 0.5))
+    max_placement_attempts: int = field(default=200, metadata=in_range(1, 100_000))
+    floor: bool = True
+    floor_margin: float = field(default=0.3, metadata=in_range(0.0, 3.0))
+
+    def validate(self) -> None:
+        if not self.classes:
+            raise ConfigError("config: scene.classes must name at least one class")
+        from scene_gen.assets.library import procedural_class_names
+
+        known = procedural_class_names()
+        for name in self.classes:
+            if name not in known:
+                raise ConfigError(
+                    f"config: scene.classes contains {name!r}, which has no procedural generator; available: {', '.join(known)}"
+                )
+
+
+@dataclass(frozen=True)
+class SensorConfig:
+    """Cameras of the scan: a pinhole model (D435i depth stream by default) on an orbit."""
+
+    width: int = field(default=848, metadata=in_range(16, 8192))
+    height: int = field(default=480, metadata=in_range(16, 8192))
+    hfov_deg: float = field(default=87.0, metadata=check(lambda v: 10 <= v <= 150, "an angle in [10, 150] degrees"))
+    num_views: int = field(default=8, metadata=in_range(1, 1000))
+    distance: tuple[float, float] = field(default=(0.55, 0.95), metadata=ordered_pair(0.1, 10.0))
+    elevation_deg: tuple[float, float] = field(default=(35.0, 65.0), metadata=ordered_pair(5.0, 89.0))
+    target_spread: float = field(default=0.6, metadata=in_range(0.0, 1.0))
+
+
+@dataclass(frozen=True)
+class FusionConfig:
+    """TSDF fusion (Open3D VoxelBlockGrid)."""
+
+    voxel_size: float = field(default=0.004, metadata=check(lambda v: 0.001 <= v <= 0.05, "a voxel size in metres in [0.001, 0.05]"))
+    # 2 voxels (8 mm at 4 mm voxels): wider bands let the two faces of thin walls (4-6 mm) interfere.
+    trunc_voxels: float = field(default=2.0, metadata=in_range(1.0, 32.0))
+    depth_max: float = field(default=3.0, metadata=positive())
+    min_weight: float = field(default=1.0, metadata=positive())
+    device: str = field(default="CPU:0", metadata=check(lambda v: v.upper().split(":")[0] in ("CPU", "CUDA"), "CPU:0 or CUDA:<n>"))
+
+
+@dataclass(frozen=True)
+class LabelConfig:
+    """Exact labelling: points farther than max_distance (m) from every surface are left unannotated."""
+
+    max_distance: float = field(default=0.01, metadata=positive())
+
+
+@dataclass(frozen=True)
+class SplitConfig:
+    """Train/val assignment by table: every `val_every`-th table (0-based index k with k % val_every
+    == val_every - 1) goes to val, so a table never appears in both and the assignment of scene k does
+    not depend on how many scenes the run makes. 0 puts everything in train."""
+
+    val_every: int = field(default=5, metadata=in_range(0, 1_000_000))
+
+
+@dataclass(frozen=True)
+class OutputConfig:
+    """What is written besides the TO-Scene files."""
+
+    variant: str = field(default="vanilla", metadata=check(lambda v: v.replace("_", "").isalnum(), "a plain name like vanilla"))
+    write_gt_meshes: bool = True
+
+
+@dataclass(frozen=True)
+class GenerateConfig:
+    scene: SceneConfig = SceneConfig()
+    sensor: SensorConfig = SensorConfig()
+    fusion: FusionConfig = FusionConfig()
+    labels: LabelConfig = LabelConfig()
+    split: SplitConfig = SplitConfig()
+    output: OutputConfig = OutputConfig()
+
+
+def preset_names() -> tuple[str, ...]:
+    folder = resources.files("scene_gen").joinpath("presets")
+    return tuple(sorted(p.name[: -len(".yaml")] for p in folder.iterdir() if p.name.endswith(".yaml")))
+
+
+def preset_data(name: str) -> dict[str, Any]:
+    if name not in preset_names():
+        raise ConfigError(f"config: unknown preset {name!r}; available: {', '.join(preset_names())}")
+    path = resources.files("scene_gen").joinpath(f"presets/{name}.yaml")
+    with resources.as_file(path) as p:
+        return read_yaml_mapping(p)
+
+
+def resolve_generate_config(preset: str = "vanilla", path: str | Path | None = None, overrides: tuple[str, ...] = ()) -> GenerateConfig:
+    return load_config(GenerateConfig, path=path, overrides=overrides, base=preset_data(preset))

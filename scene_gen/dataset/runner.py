@@ -1,0 +1,364 @@
+"""`tabletop generate`: scene -> views -> TSDF -> labelled cloud -> TO-Scene files, for N scenes.
+
+Output layout under the dataset root DIR (variant "vanilla" shown):
+
+    DIR/run.json                                  run settings: seed, preset, resolved config, versions
+    DIR/TO-vanilla/{train,val}/id<N>.npz          TO-Scene scene files (exactly five keys)
+    DIR/meta_data/TO-vanilla/{train,val}.txt      split lists (dataset line pattern)
+    DIR/meta_data/means/TO-vanilla-means.npz      per-class mean box sizes (arr_0, (52, 3) float64)
+    DIR/sidecar/TO-vanilla/id<N>/scene.json       scene description, cameras, seeds, config (human-readable)
+    DIR/sidecar/TO-vanilla/id<N>/scene.npz        the full Scene contract (meshes included), `toolkit.contracts.load`
+    DIR/sidecar/TO-vanilla/id<N>/gt_meshes.glb    ground-truth meshes in the world frame, one node per element
+
+A scene is finished once its `scene.json` exists (it is written last); a rerun skips finished
+scenes, so an interrupted run resumes. Scene k's seed is derive_seed(run seed, "scene", k).
+"""
+
+from __future__ import annotations
+
+import importlib.metadata as md
+import json
+import shutil
+import sys
+import time
+from collections import defaultdict
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from loaders.toscene import split_line, variant_folder, write_class_means, write_scene_file, write_split_list
+from scene_gen.dataset.config import GenerateConfig
+from scene_gen.fusion.labelling import label_exact
+from scene_gen.fusion.tsdf import TsdfFuser, TsdfSettings
+from scene_gen.scenes.compose import compose_scene
+from scene_gen.sensor.raycast import RaycastRenderer
+from scene_gen.sensor.trajectory import OrbitScan
+from toolkit import __version__
+from toolkit.config import config_to_dict
+from toolkit.contracts import Camera, CameraIntrinsics, LabelledCloud, Scene, save
+from toolkit.errors import OutputError
+from toolkit.io import atomic_path, ensure_writable_dir, remove_stale_temporaries, write_json_atomic
+from toolkit.seeding import derive_seed, make_rng
+from toolkit.taxonomy import class_name
+
+STAGES = ("compose", "render", "fuse", "label", "write")
+RUN_FILE = "run.json"
+SIDECAR_VERSION = 1
+
+
+@dataclass(frozen=True)
+class SceneJob:
+    """Which scene to make: its index, its seed, the table it is on, and that table's split."""
+
+    index: int
+    seed: int
+    table_index: int
+    split: str
+
+    @property
+    def scene_id(self) -> str:
+        return f"id{self.index}"
+
+
+def scene_jobs(num_scenes: int, run_seed: int, cfg: GenerateConfig) -> list[SceneJob]:
+    """Jobs for scenes 0..num_scenes-1; each scene stands on its own table (table index = scene index)."""
+    every = cfg.split.val_every
+    jobs = []
+    for k in range(num_scenes):
+        split = "val" if every > 0 and k % every == every - 1 else "train"
+        jobs.append(SceneJob(index=k, seed=derive_seed(run_seed, "scene", k), table_index=k, split=split))
+    return jobs
+
+
+@dataclass(frozen=True, eq=False)
+class SceneResult:
+    """Everything made for one scene, before writing."""
+
+    job: SceneJob
+    scene: Scene
+    cameras: tuple[Camera, ...]
+    cloud: LabelledCloud
+    skipped: tuple[str, ...]
+    seconds: dict[str, float] = field(default_factory=dict)
+
+
+def intrinsics_of(cfg: GenerateConfig) -> CameraIntrinsics:
+    s = cfg.sensor
+    return CameraIntrinsics.from_fov(s.width, s.height, s.hfov_deg)
+
+
+def tsdf_settings_of(cfg: GenerateConfig) -> TsdfSettings:
+    f = cfg.fusion
+    return TsdfSettings(voxel_size=f.voxel_size, trunc_voxels=f.trunc_voxels, depth_max=f.depth_max,
+                        min_weight=f.min_weight, device=f.device)
+
+
+def make_scene(job: SceneJob, cfg: GenerateConfig) -> SceneResult:
+    """Run every stage for one scene in memory (nothing is written)."""
+    seconds: dict[str, float] = {}
+    t0 = time.perf_counter()
+    composed = compose_scene(job.scene_id, job.seed, cfg.scene)
+    scene = composed.scene
+    t1 = time.perf_counter()
+    seconds["compose"] = t1 - t0
+
+    scan = OrbitScan(cfg.sensor.num_views, cfg.sensor.distance, cfg.sensor.elevation_deg, cfg.sensor.target_spread)
+    cameras = scan.cameras(make_rng(job.seed, "cameras"), intrinsics_of(cfg), scene.table_top_height, scene.table_top_size)
+    renderer = RaycastRenderer(scene)
+    fuser = TsdfFuser(tsdf_settings_of(cfg))
+    render_s = fuse_s = 0.0
+    for camera in cameras:
+        ta = time.perf_counter()
+        view = renderer.render(camera)
+        tb = time.perf_counter()
+        fuser.integrate(view)
+        render_s += tb - ta
+        fuse_s += time.perf_counter() - tb
+    t2 = time.perf_counter()
+    points = fuser.extract()
+    fuse_s += time.perf_counter() - t2
+    seconds["render"], seconds["fuse"] = render_s, fuse_s
+
+    t3 = time.perf_counter()
+    cloud = label_exact(scene, points, cfg.labels.max_distance, geometry=renderer.geometry)
+    seconds["label"] = time.perf_counter() - t3
+    return SceneResult(job=job, scene=scene, cameras=cameras, cloud=cloud, skipped=composed.skipped, seconds=seconds)
+
+
+# ----------------------------------------------------------------------------------------- paths
+
+
+@dataclass(frozen=True)
+class DatasetPaths:
+    root: Path
+    variant: str
+
+    @property
+    def folder(self) -> str:
+        return variant_folder(self.variant)
+
+    def cloud(self, job: SceneJob) -> Path:
+        return self.root / self.folder / job.split / f"{job.scene_id}.npz"
+
+    def sidecar(self, job: SceneJob) -> Path:
+        return self.root / "sidecar" / self.folder / job.scene_id
+
+    def done_marker(self, job: SceneJob) -> Path:
+        return self.sidecar(job) / "scene.json"
+
+    def split_list(self, split: str) -> Path:
+        return self.root / "meta_data" / self.folder / f"{split}.txt"
+
+    def means(self) -> Path:
+        return self.root / "meta_data" / "means" / f"{self.folder}-means.npz"
+
+    def owned(self) -> list[Path]:
+        """What a run owns under the root (removed by --overwrite)."""
+        return [self.root / RUN_FILE, self.root / self.folder, self.root / "meta_data", self.root / "sidecar"]
+
+
+# ----------------------------------------------------------------------------------------- writing
+
+
+def _matrix(T: np.ndarray) -> list[list[float]]:
+    return [[float(x) for x in row] for row in T]
+
+
+def sidecar_record(result: SceneResult, cfg: GenerateConfig, run_seed: int, preset: str, paths: DatasetPaths) -> dict[str, Any]:
+    job, scene, cloud = result.job, result.scene, result.cloud
+    k = result.cameras[0].intrinsics if result.cameras else None
+    return {
+        "format": "tabletop.scene_sidecar",
+        "version": SIDECAR_VERSION,
+        "scene_id": job.scene_id,
+        "index": job.index,
+        "seed": job.seed,
+        "run_seed": run_seed,
+        "preset": preset,
+        "split": job.split,
+        "table_index": job.table_index,
+        "config": config_to_dict(cfg),
+        "table": {"top_height": scene.table_top_height, "top_size": list(scene.table_top_size)},
+        "objects": [
+            {
+                "instance_id": o.instance_id,
+                "class_id": o.class_id,
+                "class_name": class_name(o.class_id),
+                "asset": o.asset.name,
+                "extents": [float(x) for x in o.asset.extents],
+                "T_world_from_object": _matrix(o.T_world_from_object),
+            }
+            for o in scene.objects
+        ],
+        "background": [
+            {"class_id": b.class_id, "class_name": class_name(b.class_id), "asset": b.asset.name,
+             "T_world_from_object": _matrix(b.T_world_from_object)}
+            for b in scene.background
+        ],
+        "skipped_objects": list(result.skipped),
+        "intrinsics": None if k is None else {"width": k.width, "height": k.height, "fx": k.fx, "fy": k.fy, "cx": k.cx, "cy": k.cy},
+        "cameras": [{"name": c.name, "T_world_from_camera": _matrix(c.T_world_from_camera)} for c in result.cameras],
+        "points": len(cloud),
+        "files": {
+            "cloud": paths.cloud(job).relative_to(paths.root).as_posix(),
+            "scene": (paths.sidecar(job) / "scene.npz").relative_to(paths.root).as_posix(),
+            "gt_meshes": (paths.sidecar(job) / "gt_meshes.glb").relative_to(paths.root).as_posix(),
+        },
+    }
+
+
+def gt_mesh_node_name(instance_id: int, class_id: int, index: int) -> str:
+    """GLB node name of a scene element: `e<index>_inst<instance>_cls<class id>`."""
+    return f"e{index:03d}_inst{instance_id}_cls{class_id}"
+
+
+def write_gt_meshes(path: Path, scene: Scene) -> None:
+    """The scene's meshes in world coordinates (z up, metres; not converted to glTF's y-up), one node each."""
+    import trimesh
+
+    tm_scene = trimesh.Scene()
+    for index, element in enumerate(scene.elements):
+        mesh = trimesh.Trimesh(element.world_vertices(), element.asset.faces, process=False,
+                               vertex_colors=np.concatenate([element.asset.vertex_colors,
+                                                             np.full((len(element.asset.vertex_colors), 1), 255, np.uint8)], axis=1))
+        name = gt_mesh_node_name(element.instance_id, element.class_id, index)
+        tm_scene.add_geometry(mesh, geom_name=name, node_name=name)
+    data = tm_scene.export(file_type="glb")
+    with atomic_path(path) as tmp:
+        tmp.write_bytes(data)
+
+
+def write_scene(result: SceneResult, cfg: GenerateConfig, run_seed: int, preset: str, paths: DatasetPaths) -> float:
+    """Write one scene's files (cloud first, sidecar marker last); returns the seconds it took."""
+    t0 = time.perf_counter()
+    job = result.job
+    cloud_path = paths.cloud(job)
+    cloud_path.parent.mkdir(parents=True, exist_ok=True)
+    write_scene_file(cloud_path, result.cloud)
+    side = paths.sidecar(job)
+    side.mkdir(parents=True, exist_ok=True)
+    save(result.scene, side / "scene.npz")
+    if cfg.output.write_gt_meshes:
+        write_gt_meshes(side / "gt_meshes.glb", result.scene)
+    write_json_atomic(paths.done_marker(job), sidecar_record(result, cfg, run_seed, preset, paths))
+    return time.perf_counter() - t0
+
+
+def finalize(paths: DatasetPaths, jobs: list[SceneJob], cfg: GenerateConfig) -> None:
+    """Split lists and class means from every finished scene (rewritten whole, atomically)."""
+    by_split: dict[str, list[str]] = defaultdict(list)
+    sizes: dict[int, list[np.ndarray]] = defaultdict(list)
+    for job in jobs:
+        if not paths.done_marker(job).exists():
+            continue
+        by_split[job.split].append(split_line(job.index, job.table_index, cfg.fusion.voxel_size))
+        if job.split == "train":
+            with np.load(paths.cloud(job), allow_pickle=False) as npz:
+                for row in npz["bbox"]:
+                    sizes[int(row[6])].append(row[3:6].astype(np.float64))
+    for split in ("train", "val"):
+        write_split_list(paths.split_list(split), by_split.get(split, []))
+    write_class_means(paths.means(), sizes)
+
+
+# ----------------------------------------------------------------------------------------- the run
+
+
+@dataclass
+class RunSummary:
+    written: int = 0
+    skipped_existing: int = 0
+    points: int = 0
+    objects: int = 0
+    seconds: dict[str, float] = field(default_factory=lambda: dict.fromkeys(STAGES, 0.0))
+    wall_seconds: float = 0.0
+
+    def table(self) -> str:
+        total = sum(self.seconds.values()) or 1.0
+        lines = [
+            f"scenes written: {self.written}, already done (skipped): {self.skipped_existing}",
+            f"objects: {self.objects}, points: {self.points}",
+            f"wall time: {self.wall_seconds:.1f} s"
+            + (f" ({3600 * self.written / self.wall_seconds:.0f} scenes/hour)" if self.written and self.wall_seconds else ""),
+            "stage     seconds   share",
+        ]
+        lines += [f"{s:<9} {self.seconds[s]:>7.2f}  {100 * self.seconds[s] / total:>5.1f} %" for s in STAGES]
+        return "\n".join(lines)
+
+
+def _versions() -> dict[str, str]:
+    out = {"tabletop-toolkit": __version__}
+    for dist in ("numpy", "open3d", "open3d-cpu", "trimesh", "python-fcl", "manifold3d"):
+        try:
+            out[dist] = md.version(dist)
+        except md.PackageNotFoundError:
+            pass
+    return out
+
+
+def _run_record(num_scenes: int, seed: int, preset: str, cfg: GenerateConfig) -> dict[str, Any]:
+    return {"format": "tabletop.generate_run", "version": 1, "seed": seed, "preset": preset,
+            "num_scenes": num_scenes, "config": config_to_dict(cfg)}
+
+
+def prepare_output(root: Path, record: dict[str, Any], paths: DatasetPaths, overwrite: bool) -> None:
+    """Make `root` ready: writable, and either empty of a run, the same run (resume) or overwritten."""
+    ensure_writable_dir(root)
+    run_file = root / RUN_FILE
+    if overwrite:
+        for p in paths.owned():
+            if p.is_dir():
+                shutil.rmtree(p)
+            elif p.exists():
+                p.unlink()
+    elif run_file.exists():
+        try:
+            old = json.loads(run_file.read_text())
+        except (OSError, ValueError) as exc:
+            raise OutputError(f"{run_file} is unreadable ({exc}); pass --overwrite to start over") from exc
+        same = {k: old.get(k) for k in ("seed", "preset", "config")} == {k: record[k] for k in ("seed", "preset", "config")}
+        if not same:
+            raise OutputError(f"{root} holds a run with other settings (see {run_file}); use another folder or --overwrite")
+    remove_stale_temporaries(root)
+    write_json_atomic(run_file, {**record, "versions": _versions()})
+
+
+def generate_dataset(
+    out: str | Path,
+    num_scenes: int,
+    seed: int,
+    cfg: GenerateConfig,
+    preset: str = "vanilla",
+    overwrite: bool = False,
+    progress: bool | None = None,
+    log=print,
+) -> RunSummary:
+    """Make `num_scenes` scenes under `out`; resumes a previous run with the same settings."""
+    from tqdm import tqdm
+
+    root = Path(out)
+    paths = DatasetPaths(root=root, variant=cfg.output.variant)
+    record = _run_record(num_scenes, seed, preset, cfg)
+    prepare_output(root, record, paths, overwrite)
+    jobs = scene_jobs(num_scenes, seed, cfg)
+    summary = RunSummary()
+    start = time.perf_counter()
+    bar = tqdm(jobs, desc="scenes", unit="scene", disable=(not progress) if progress is not None else None, file=sys.stderr)
+    for job in bar:
+        if paths.done_marker(job).exists():
+            summary.skipped_existing += 1
+            continue
+        result = make_scene(job, cfg)
+        seconds = dict(result.seconds)
+        seconds["write"] = write_scene(result, cfg, seed, preset, paths)
+        for stage, s in seconds.items():
+            summary.seconds[stage] += s
+        summary.written += 1
+        summary.points += len(result.cloud)
+        summary.objects += len(result.scene.objects)
+        bar.set_postfix(points=len(result.cloud), objects=len(result.scene.objects))
+    finalize(paths, jobs, cfg)
+    summary.wall_seconds = time.perf_counter() - start
+    return summary

@@ -1,0 +1,1 @@
+"""Fusion of rendered views into labelled point clouds."""

@@ -1,0 +1,1 @@
+"""Scene composition: tables, background, object placement."""

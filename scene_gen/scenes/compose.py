@@ -1,0 +1,50 @@
+"""Compose one scene from its seed: a table, optionally a floor, and procedural objects on the top."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from scene_gen.assets.library import procedural_asset
+from scene_gen.scenes.layout import PlacementSettings, place_objects
+from scene_gen.scenes.table import make_floor, make_table, sample_table_spec
+from toolkit.contracts import Scene
+from toolkit.seeding import make_rng
+
+
+@dataclass(frozen=True)
+class ComposedScene:
+    """A scene and what composing it could not do.
+
+    Attributes:
+        scene: the composed scene.
+        skipped: names of sampled assets that found no collision-free place.
+    """
+
+    scene: Scene
+    skipped: tuple[str, ...]
+
+
+def compose_scene(scene_id: str, seed: int, cfg) -> ComposedScene:
+    """Compose the scene for `seed` under a `SceneConfig` `cfg` (same seed -> same scene, bit for bit)."""
+    table_rng = make_rng(seed, "table")
+    spec = sample_table_spec(table_rng, cfg.table_size_x, cfg.table_size_y, cfg.table_height)
+    background = [make_table(table_rng, spec)]
+    if cfg.floor:
+        background.insert(0, make_floor(table_rng, spec, cfg.floor_margin))
+
+    pick_rng = make_rng(seed, "objects")
+    count = int(pick_rng.integers(cfg.num_objects[0], cfg.num_objects[1] + 1))
+    classes = [cfg.classes[int(i)] for i in pick_rng.integers(len(cfg.classes), size=count)]
+    assets = [procedural_asset(name, make_rng(seed, "asset", k), tag=f"{scene_id}-{k}") for k, name in enumerate(classes)]
+
+    settings = PlacementSettings(min_gap=cfg.min_gap, edge_margin=cfg.edge_margin, max_attempts=cfg.max_placement_attempts)
+    placed, skipped = place_objects(make_rng(seed, "placement"), assets, spec.top_size, spec.height, settings)
+    scene = Scene(
+        scene_id=scene_id,
+        seed=seed,
+        objects=tuple(placed),
+        background=tuple(background),
+        table_top_height=spec.height,
+        table_top_size=spec.top_size,
+    )
+    return ComposedScene(scene=scene, skipped=tuple(skipped))

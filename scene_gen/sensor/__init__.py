@@ -1,0 +1,1 @@
+"""Sensor simulation: camera trajectories and renderers."""

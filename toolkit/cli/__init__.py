@@ -1,0 +1,1 @@
+"""The `tabletop` command line. Subcommands come from the `tabletop.commands` entry points."""
