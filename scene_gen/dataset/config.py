@@ -71,7 +71,7 @@ class FusionConfig:
     # 2 voxels (8 mm at 4 mm voxels): wider bands let the two faces of thin walls (4-6 mm) interfere.
     trunc_voxels: float = field(default=2.0, metadata=in_range(1.0, 32.0))
     depth_max: float = field(default=3.0, metadata=positive())
-    min_weight: float = field(default=1.0, metadata=positive())
+    min_views: int = field(default=1, metadata=in_range(1, 1000))
     device: str = field(default="CPU:0", metadata=check(lambda v: v.upper().split(":")[0] in ("CPU", "CUDA"), "CPU:0 or CUDA:<n>"))
 
 

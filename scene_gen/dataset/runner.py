@@ -92,7 +92,7 @@ def intrinsics_of(cfg: GenerateConfig) -> CameraIntrinsics:
 def tsdf_settings_of(cfg: GenerateConfig) -> TsdfSettings:
     f = cfg.fusion
     return TsdfSettings(voxel_size=f.voxel_size, trunc_voxels=f.trunc_voxels, depth_max=f.depth_max,
-                        min_weight=f.min_weight, device=f.device)
+                        min_views=f.min_views, device=f.device)
 
 
 def make_scene(job: SceneJob, cfg: GenerateConfig) -> SceneResult:

@@ -3,6 +3,11 @@
 Depth is float32 z-depth in metres (depth_scale 1), colour float32 RGB in [0, 1]. The extracted
 points are sorted lexicographically by (x, y, z) so that the output does not depend on the order
 of Open3D's parallel hash map: the same views give the same bytes.
+
+The voxel lattice is shifted by half a voxel against the world frame (the grid works in a "fusion
+frame" p_f = p_w + voxel/2 on every axis). Without the shift, a surface lying exactly on a voxel
+centre, as the floor at z = 0 does, has TSDF values of exactly zero there, which the zero-crossing
+extraction skips, and its points come out up to a voxel off.
 """
 
 from __future__ import annotations
@@ -22,7 +27,8 @@ class TsdfSettings:
     voxel_size: voxel edge in metres (TO-Scene: 0.004).
     trunc_voxels: truncation distance in voxels (Open3D's trunc_voxel_multiplier).
     depth_max: depth beyond this (metres) is not integrated.
-    min_weight: a surface point needs at least this accumulated weight (about "views that saw it").
+    min_views: a surface point must have been observed by at least this many views (each
+        observation adds weight 1; Open3D keeps voxels whose weight exceeds its threshold).
     block_count: initial hash-map capacity in 16^3-voxel blocks (grows when needed).
     device: Open3D device string, "CPU:0" or "CUDA:0".
     """
@@ -30,9 +36,18 @@ class TsdfSettings:
     voxel_size: float = 0.004
     trunc_voxels: float = 2.0
     depth_max: float = 3.0
-    min_weight: float = 1.0
+    min_views: int = 1
     block_count: int = 12_000
     device: str = "CPU:0"
+
+    def __post_init__(self) -> None:
+        for name in ("voxel_size", "trunc_voxels", "depth_max"):
+            value = float(getattr(self, name))
+            if not value > 0:
+                raise ContractError(f"TsdfSettings.{name} must be > 0, got {value}")
+            object.__setattr__(self, name, value)
+        if int(self.min_views) < 1:
+            raise ContractError(f"TsdfSettings.min_views must be >= 1, got {self.min_views}")
 
 
 @dataclass(frozen=True, eq=False)
@@ -46,6 +61,20 @@ class FusedPoints:
     xyz: np.ndarray
     color: np.ndarray
     normal: np.ndarray
+
+
+def open3d_intrinsic_matrix(K: np.ndarray) -> np.ndarray:
+    """K for Open3D's TSDF kernels, which look a projected point up at pixel (int(u), int(v)).
+
+    Truncation assumes pixel centres at +0.5; our convention has them at integers. Shifting the
+    principal point by half a pixel makes int(u + 0.5) pick the nearest pixel, as it should. Without
+    it, a tilted surface fuses up to half a pixel's worth of depth gradient off (2 mm at 45 degrees
+    and 1.4 m here).
+    """
+    shifted = np.array(K, np.float64)
+    shifted[0, 2] += 0.5
+    shifted[1, 2] += 0.5
+    return shifted
 
 
 class TsdfFuser:
@@ -68,6 +97,9 @@ class TsdfFuser:
             device=self._device,
         )
         self.num_integrated = 0
+        self._offset = np.full(3, settings.voxel_size / 2.0)
+        self._T_world_from_fusion = np.eye(4)
+        self._T_world_from_fusion[:3, 3] = -self._offset
 
     def integrate(self, view: RenderedView) -> None:
         if not np.any(view.depth > 0):
@@ -76,8 +108,8 @@ class TsdfFuser:
         s = self.settings
         depth = o3d.t.geometry.Image(o3c.Tensor(view.depth, device=self._device))
         color = o3d.t.geometry.Image(o3c.Tensor(view.color.astype(np.float32) / 255.0, device=self._device))
-        intrinsic = o3c.Tensor(view.camera.intrinsics.K, o3c.float64)
-        extrinsic = o3c.Tensor(view.camera.T_camera_from_world, o3c.float64)
+        intrinsic = o3c.Tensor(open3d_intrinsic_matrix(view.camera.intrinsics.K), o3c.float64)
+        extrinsic = o3c.Tensor(view.camera.T_camera_from_world @ self._T_world_from_fusion, o3c.float64)
         blocks = self._grid.compute_unique_block_coordinates(depth, intrinsic, extrinsic, 1.0, s.depth_max)
         self._grid.integrate(blocks, depth, color, intrinsic, extrinsic, 1.0, s.depth_max, s.trunc_voxels)
         self.num_integrated += 1
@@ -86,8 +118,8 @@ class TsdfFuser:
         if self.num_integrated == 0:
             empty = np.zeros((0, 3), np.float32)
             return FusedPoints(empty, np.zeros((0, 3), np.uint8), empty.copy())
-        pcd = self._grid.extract_point_cloud(self.settings.min_weight)
-        xyz = pcd.point.positions.cpu().numpy().astype(np.float32)
+        pcd = self._grid.extract_point_cloud(self.settings.min_views - 0.5)
+        xyz = (pcd.point.positions.cpu().numpy().astype(np.float64) - self._offset).astype(np.float32)
         if len(xyz) == 0:
             empty = np.zeros((0, 3), np.float32)
             return FusedPoints(empty, np.zeros((0, 3), np.uint8), empty.copy())

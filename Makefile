@@ -1,0 +1,59 @@
+# tabletop-toolkit: set up, demo, tests, benchmarks. Every target sets up what it needs first.
+#   make demo        set up + generate a small TO-Scene dataset on built-in defaults (out/demo)
+#   make test        set up + run the test suite (about 10 minutes on 2 cores)
+#   make check-full  set up + the slow checks too
+#   make bench       set up + print per-stage timings
+
+SHELL := /bin/bash
+PYTHON ?= $(shell command -v python3.11 || command -v python3)
+VENV := .venv
+BIN := $(VENV)/bin
+STAMP := $(VENV)/.installed
+TORCH_VERSION := 2.13.0
+# Shared libraries open3d (EGL, GL, X11, usb) and headless GL rendering (OSMesa, Xrender) load.
+SYSTEM_LIBS := libEGL.so.1 libGL.so.1 libOSMesa.so libusb-1.0.so.0 libX11.so.6 libXrender.so.1
+SYSTEM_PKGS := libegl1 libgl1 libosmesa6 libusb-1.0-0 libx11-6 libxrender1
+
+.PHONY: setup system-deps demo test check-full bench lint clean
+
+setup: $(STAMP)
+
+system-deps:
+	@missing=""; for lib in $(SYSTEM_LIBS); do ldconfig -p | grep -q "$$lib" || missing="$$missing $$lib"; done; \
+	if [ -n "$$missing" ]; then \
+	  if [ "$$(id -u)" = "0" ] && command -v apt-get >/dev/null; then \
+	    echo "installing system libraries for:$$missing"; \
+	    apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends $(SYSTEM_PKGS) >/dev/null; \
+	  else \
+	    echo "missing system libraries:$$missing -- install (Debian/Ubuntu): sudo apt-get install $(SYSTEM_PKGS)" >&2; exit 1; \
+	  fi; \
+	fi
+
+$(STAMP): pyproject.toml | system-deps
+	@test -n "$(PYTHON)" || { echo "Python 3.11 is needed (python3.11 or python3 on PATH)" >&2; exit 1; }
+	@$(PYTHON) -c 'import sys; assert sys.version_info >= (3, 11), "Python >= 3.11 is needed"'
+	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
+	# torch first, pinned: a range that this version satisfies then installs nothing more.
+	$(BIN)/python -m pip install -q torch==$(TORCH_VERSION)
+	$(BIN)/python -m pip install -q -e '.[cpu,dev]'
+	touch $(STAMP)
+
+demo: setup
+	$(BIN)/tabletop generate --out out/demo --num-scenes 5 --seed 0
+	@echo "demo dataset: out/demo (TO-vanilla/{train,val}/id<N>.npz, meta_data/, sidecar/)"
+
+test: setup
+	$(BIN)/python -m pytest -q -m "not slow"
+
+check-full: setup
+	$(BIN)/python -m pytest -q
+	$(BIN)/ruff check toolkit scene_gen loaders training tests benchmarks
+
+bench: setup
+	$(BIN)/python benchmarks/bench_pipeline.py
+
+lint: setup
+	$(BIN)/ruff check toolkit scene_gen loaders training tests benchmarks
+
+clean:
+	rm -rf $(VENV) out .pytest_cache
