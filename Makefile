@@ -5,6 +5,7 @@
 #   make bench       set up + print per-stage timings
 
 SHELL := /bin/bash
+.SHELLFLAGS := -eo pipefail -c
 PYTHON ?= $(shell command -v python3.11 || command -v python3)
 VENV := .venv
 BIN := $(VENV)/bin
@@ -13,6 +14,8 @@ TORCH_VERSION := 2.13.0
 # Shared libraries open3d (EGL, GL, X11, usb) and headless GL rendering (OSMesa, Xrender) load.
 SYSTEM_LIBS := libEGL.so.1 libGL.so.1 libOSMesa.so libusb-1.0.so.0 libX11.so.6 libXrender.so.1
 SYSTEM_PKGS := libegl1 libgl1 libosmesa6 libusb-1.0-0 libx11-6 libxrender1
+# pip's complaint about missing local mirror folders of this machine's pip config (harmless)
+PIP_NOISE := is ignored: it is neither a file nor a directory
 
 .PHONY: setup system-deps demo test check-full bench lint clean
 
@@ -34,8 +37,8 @@ $(STAMP): pyproject.toml | system-deps
 	@$(PYTHON) -c 'import sys; assert sys.version_info >= (3, 11), "Python >= 3.11 is needed"'
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	# torch first, pinned: a range that this version satisfies then installs nothing more.
-	$(BIN)/python -m pip install -q torch==$(TORCH_VERSION)
-	$(BIN)/python -m pip install -q -e '.[cpu,dev]'
+	$(BIN)/python -m pip install -q torch==$(TORCH_VERSION) 2>&1 | { grep -v "$(PIP_NOISE)" || true; }
+	$(BIN)/python -m pip install -q -e '.[cpu,dev]' 2>&1 | { grep -v "$(PIP_NOISE)" || true; }
 	touch $(STAMP)
 
 demo: setup

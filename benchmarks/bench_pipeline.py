@@ -1,0 +1,80 @@
+"""Per-stage timings of `tabletop generate` for one scene at the default (vanilla) settings.
+
+    python benchmarks/bench_pipeline.py [--scenes 3] [KEY=VALUE ...]
+
+Prints, per stage, the median over scenes: compose (table + objects + placement), render
+(ms per view and rays/s), fuse (ms per integrated frame, extraction), label (us per point), write.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import statistics
+import tempfile
+import time
+from pathlib import Path
+
+from scene_gen.dataset.config import resolve_generate_config
+from scene_gen.dataset.runner import DatasetPaths, intrinsics_of, scene_jobs, tsdf_settings_of, write_scene
+from scene_gen.fusion.labelling import label_exact
+from scene_gen.fusion.tsdf import TsdfFuser
+from scene_gen.scenes.compose import compose_scene
+from scene_gen.sensor.raycast import RaycastRenderer
+from scene_gen.sensor.trajectory import OrbitScan
+from toolkit.seeding import make_rng
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--scenes", type=int, default=3)
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("overrides", nargs="*")
+    args = ap.parse_args()
+    cfg = resolve_generate_config("vanilla", None, tuple(args.overrides))
+    s = cfg.sensor
+    print(f"{os.cpu_count()} CPUs; {s.width}x{s.height}, {s.num_views} views, voxel {cfg.fusion.voxel_size * 1e3:.1f} mm")
+    rows: dict[str, list[float]] = {k: [] for k in (
+        "compose_s", "render_ms_per_view", "rays_per_s", "integrate_ms_per_frame", "extract_ms",
+        "label_us_per_point", "points", "triangles", "write_s", "total_s")}
+    with tempfile.TemporaryDirectory() as tmp:
+        paths = DatasetPaths(Path(tmp), cfg.output.variant)
+        for job in scene_jobs(args.scenes, args.seed, cfg):
+            t_all = time.perf_counter()
+            t = time.perf_counter()
+            scene = compose_scene(job.scene_id, job.seed, cfg.scene).scene
+            rows["compose_s"].append(time.perf_counter() - t)
+            scan = OrbitScan(s.num_views, s.distance, s.elevation_deg, s.target_spread)
+            cameras = scan.cameras(make_rng(job.seed, "cameras"), intrinsics_of(cfg), scene.table_top_height, scene.table_top_size)
+            renderer = RaycastRenderer(scene)
+            rows["triangles"].append(int(renderer.geometry.face_offset[-1]))
+            t = time.perf_counter()
+            views = [renderer.render(c) for c in cameras]
+            render = (time.perf_counter() - t) / len(views)
+            rows["render_ms_per_view"].append(render * 1e3)
+            rows["rays_per_s"].append(s.width * s.height / render)
+            fuser = TsdfFuser(tsdf_settings_of(cfg))
+            t = time.perf_counter()
+            for v in views:
+                fuser.integrate(v)
+            rows["integrate_ms_per_frame"].append((time.perf_counter() - t) / len(views) * 1e3)
+            t = time.perf_counter()
+            points = fuser.extract()
+            rows["extract_ms"].append((time.perf_counter() - t) * 1e3)
+            t = time.perf_counter()
+            cloud = label_exact(scene, points, cfg.labels.max_distance, geometry=renderer.geometry)
+            rows["label_us_per_point"].append((time.perf_counter() - t) / max(len(cloud), 1) * 1e6)
+            rows["points"].append(len(cloud))
+            from scene_gen.dataset.runner import SceneResult
+
+            result = SceneResult(job=job, scene=scene, cameras=cameras, cloud=cloud, skipped=())
+            rows["write_s"].append(write_scene(result, cfg, args.seed, "vanilla", paths))
+            rows["total_s"].append(time.perf_counter() - t_all)
+    print(f"median over {args.scenes} scenes:")
+    for name, values in rows.items():
+        m = statistics.median(values)
+        print(f"  {name:<24} {m:>12,.2f}" if m < 1e5 else f"  {name:<24} {m:>12,.0f}")
+
+
+if __name__ == "__main__":
+    main()
