@@ -10,7 +10,7 @@ from toolkit.contracts import Camera, CameraIntrinsics
 from toolkit.errors import ContractError
 
 
-def look_at(eye: np.ndarray, target: np.ndarray, up: np.ndarray = np.array([0.0, 0.0, 1.0])) -> np.ndarray:
+def look_at(eye: np.ndarray, target: np.ndarray, up: np.ndarray | tuple[float, float, float] = (0.0, 0.0, 1.0)) -> np.ndarray:
     """T_world_from_camera (4x4 float64) of an OpenCV camera at `eye` whose +z axis points at `target`.
 
     The camera's +y (image down) is as close to world -`up` as the viewing direction allows.

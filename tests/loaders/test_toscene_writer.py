@@ -1,7 +1,14 @@
 import numpy as np
 import pytest
 
-from loaders.toscene import TOSCENE_KEYS, bboxes_from_labels, split_line, toscene_arrays, write_class_means, write_scene_file
+from loaders.toscene import (
+    TOSCENE_KEYS,
+    bboxes_from_labels,
+    split_line,
+    toscene_arrays,
+    write_class_means,
+    write_scene_file,
+)
 from toolkit.contracts import LabelledCloud
 from toolkit.errors import ContractError
 from toolkit.taxonomy import tabletop_class

@@ -12,7 +12,8 @@ from toolkit.contracts import Camera, CameraIntrinsics, MeshAsset, Scene, SceneE
 from toolkit.conventions import IGNORE_LABEL
 
 
-def _element(mesh: trimesh.Trimesh, class_id: int, instance: int, pose=np.eye(4), rgb=(200, 100, 50)) -> SceneElement:
+def _element(mesh: trimesh.Trimesh, class_id: int, instance: int, pose=None, rgb=(200, 100, 50)) -> SceneElement:
+    pose = np.eye(4) if pose is None else pose
     asset = MeshAsset(f"m{instance}-{class_id}", class_id, mesh.vertices, mesh.faces, np.tile(rgb, (len(mesh.vertices), 1)))
     return SceneElement(instance, asset, pose)
 

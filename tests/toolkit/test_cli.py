@@ -31,13 +31,13 @@ def test_info_probes_raycast_backend():
     res = run("info")
     assert res.returncode == 0, res.stderr
     assert "raycast (open3d, no GL)" in res.stdout
-    line = next(l for l in res.stdout.splitlines() if "raycast (open3d" in l)
+    line = next(ln for ln in res.stdout.splitlines() if "raycast (open3d" in ln)
     assert line.split()[-1] == "yes"
 
 
 def _one_line_error(res: subprocess.CompletedProcess) -> str:
     assert res.returncode == 2, (res.returncode, res.stdout, res.stderr)
-    lines = [l for l in res.stderr.splitlines() if l.strip()]
+    lines = [ln for ln in res.stderr.splitlines() if ln.strip()]
     assert len(lines) == 1, res.stderr
     return lines[0]
 
@@ -97,3 +97,15 @@ def test_other_settings_in_the_same_folder_are_refused(tmp_path):
 def test_no_command_prints_help():
     res = run()
     assert res.returncode == 2 and "generate" in res.stdout
+
+
+def test_missing_extra_names_the_extra(monkeypatch):
+    from toolkit import extras
+    from toolkit.errors import MissingExtraError
+
+    monkeypatch.setitem(extras.EXTRA_OF_MODULE, "tabletop_fake_gl_module", "gl")
+    with pytest.raises(MissingExtraError, match=r"for GL rendering .*pip install 'tabletop-toolkit\[gl\]'"):
+        extras.require("tabletop_fake_gl_module", "GL rendering")
+    with pytest.raises(MissingExtraError, match=r"tabletop-toolkit\[cpu\]"):
+        monkeypatch.setitem(extras.EXTRA_OF_MODULE, "tabletop_fake_o3d", "cpu")
+        extras.require("tabletop_fake_o3d")

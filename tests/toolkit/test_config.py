@@ -3,7 +3,14 @@ from dataclasses import dataclass, field
 import pytest
 
 from scene_gen.dataset.config import GenerateConfig, resolve_generate_config
-from toolkit.config import config_from_dict, config_to_dict, in_range, load_config, merge_overrides, ordered_pair
+from toolkit.config import (
+    config_from_dict,
+    config_to_dict,
+    in_range,
+    load_config,
+    merge_overrides,
+    ordered_pair,
+)
 from toolkit.errors import ConfigError
 
 

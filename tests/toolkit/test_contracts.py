@@ -3,7 +3,18 @@ import pytest
 
 from scene_gen.scenes.compose import compose_scene
 from scene_gen.sensor.trajectory import look_at
-from toolkit.contracts import Camera, CameraIntrinsics, LabelledCloud, MeshAsset, RenderedView, Scene, SceneElement, load, save, to_state
+from toolkit.contracts import (
+    Camera,
+    CameraIntrinsics,
+    LabelledCloud,
+    MeshAsset,
+    RenderedView,
+    Scene,
+    SceneElement,
+    load,
+    save,
+    to_state,
+)
 from toolkit.errors import ContractError, FormatError
 
 

@@ -11,8 +11,8 @@ from __future__ import annotations
 import argparse
 import sys
 from collections.abc import Sequence
-from typing import NoReturn
 from importlib.metadata import entry_points
+from typing import NoReturn
 
 from toolkit import __version__
 from toolkit.errors import ToolkitError
@@ -59,7 +59,7 @@ def build_parser() -> tuple[argparse.ArgumentParser, dict[str, str]]:
     parser.add_argument("--version", action="version", version=f"tabletop-toolkit {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=OneLineParser)
     commands, failures = discover_commands()
-    for name, register in commands.items():
+    for register in commands.values():
         register(sub)  # type: ignore[operator]
     return parser, failures
 
