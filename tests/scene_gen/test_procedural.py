@@ -13,6 +13,7 @@ import pytest
 import trimesh
 
 from scene_gen.assets import procedural as P
+from scene_gen.assets import registry as R
 
 # TO-Scene mean (dx, dy, dz) sizes, written out independently of the module.
 PRIORS = {
@@ -92,7 +93,7 @@ def test_duplicate_registration_raises():
 
 def test_register_new_generator_roundtrip():
     name = "_test_only_cube"
-    if name not in P._REGISTRY:
+    if name not in R._REGISTRY:
 
         @P.register_generator(name)
         def _cube(rng, mean_size):
@@ -103,7 +104,7 @@ def test_register_new_generator_roundtrip():
         m = P.generate_mesh(name, np.random.default_rng(0), (0.1, 0.2, 0.3))
         assert np.allclose(m.extents, (0.1, 0.2, 0.3))
     finally:
-        P._REGISTRY.pop(name, None)
+        R._REGISTRY.pop(name, None)
     assert name not in P.generator_names()
 
 
