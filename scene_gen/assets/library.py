@@ -35,6 +35,17 @@ def sample_color(rng: np.random.Generator, class_name: str) -> np.ndarray:
     return np.rint(np.array(rgb) * 255).astype(np.uint8)
 
 
+def part_colors(mesh) -> np.ndarray | None:
+    """(V, 3) uint8 per-vertex colours a generator painted on its parts, or None if it painted none."""
+    visual = getattr(mesh, "visual", None)
+    if visual is None or getattr(visual, "kind", None) != "vertex":
+        return None
+    colors = np.asarray(visual.vertex_colors)
+    if colors.shape != (len(mesh.vertices), 4):
+        return None
+    return colors[:, :3].astype(np.uint8)
+
+
 def procedural_asset(class_name: str, rng: np.random.Generator, tag: str = "") -> MeshAsset:
     """A new procedural instance of `class_name` (canonical frame, metres, one colour)."""
     if class_name not in generator_names():
@@ -43,8 +54,10 @@ def procedural_asset(class_name: str, rng: np.random.Generator, tag: str = "") -
         )
     cls = tabletop_class(class_name)
     mesh = generate_mesh(class_name, rng, cls.mean_size)
-    rgb = sample_color(rng, class_name)
-    colors = np.broadcast_to(rgb, (len(mesh.vertices), 3))
+    rgb = sample_color(rng, class_name)  # drawn even when unused, so the rng stream does not depend on it
+    colors = part_colors(mesh)
+    if colors is None:
+        colors = np.broadcast_to(rgb, (len(mesh.vertices), 3))
     return MeshAsset(
         name=f"procedural/{class_name}/{tag}" if tag else f"procedural/{class_name}",
         class_id=cls.id,

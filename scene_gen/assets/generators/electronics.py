@@ -1,0 +1,3 @@
+"""Procedural generators: electronics classes (filled in by their author)."""
+
+from __future__ import annotations

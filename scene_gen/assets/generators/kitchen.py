@@ -1,0 +1,3 @@
+"""Procedural generators: kitchen classes (filled in by their author)."""
+
+from __future__ import annotations
