@@ -36,6 +36,8 @@ FLOOR_ID = 2
 CHAIR_ID = 5
 TABLE_ID = 7
 DESK_ID = 14
+#: NYU40 "otherprop": the label of distractor objects that match no tabletop class.
+OTHERPROP_ID = 40
 #: The id of the tabletop class that TO-Scene dropped before release (no file contains it).
 DROPPED_UMBRELLA_ID = 91
 #: The 20 ScanNet classes that TO_ScanNet trains on, in training-index order 0..19.

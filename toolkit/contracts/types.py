@@ -16,7 +16,7 @@ import numpy as np
 from toolkit.contracts.validation import as_array, as_pose, require
 from toolkit.conventions import BACKGROUND_INSTANCE, IGNORE_LABEL
 from toolkit.errors import ContractError
-from toolkit.taxonomy import NYU40_NAMES, is_tabletop_id
+from toolkit.taxonomy import NYU40_NAMES, OTHERPROP_ID, is_tabletop_id
 
 
 def _set(obj: object, name: str, value: object) -> None:
@@ -109,7 +109,8 @@ class Scene:
     Attributes:
         scene_id: file stem this scene is written under (e.g. "id12").
         seed: the scene's own seed (derived from the run seed and the scene index).
-        objects: tabletop object instances, unique instance ids >= 1, tabletop class ids.
+        objects: object instances, unique instance ids >= 1, tabletop class ids (or NYU40 40
+            "otherprop" for distractors, which get an instance but no TO-Scene bbox row).
         background: table, floor, ...: instance id 0, NYU40 class ids.
         table_top_height: z of the table's top surface, metres.
         table_top_size: (dx, dy) of the top in metres, centred at x = y = 0.
@@ -133,7 +134,8 @@ class Scene:
         require(all(i >= 1 for i in ids), f"{owner}.objects: instance ids must be >= 1, got {ids}")
         require(len(set(ids)) == len(ids), f"{owner}.objects: instance ids must be unique, got {ids}")
         for o in self.objects:
-            require(is_tabletop_id(o.class_id), f"{owner}.objects: {o.asset.name} has non-tabletop class {o.class_id}")
+            require(is_tabletop_id(o.class_id) or o.class_id == OTHERPROP_ID,
+                    f"{owner}.objects: {o.asset.name} has class {o.class_id}; objects need a tabletop id or {OTHERPROP_ID} (distractor)")
         for b in self.background:
             require(b.instance_id == BACKGROUND_INSTANCE, f"{owner}.background: {b.asset.name} must have instance 0")
             require(b.class_id in NYU40_NAMES, f"{owner}.background: {b.asset.name} needs an NYU40 class id")
