@@ -187,7 +187,7 @@ def import_library(
     layout: str = "auto",
     manifest: str | Path | None = None,
     name_map: str | Path | None = None,
-    settings: ImportSettings = ImportSettings(),
+    settings: ImportSettings | None = None,
     collision: str | None = "fast",
     progress: bool | None = None,
 ) -> LibrarySummary:
@@ -201,7 +201,7 @@ def import_library(
     resolved_layout = detect_layout(src) if layout == "auto" and manifest is None else layout
     candidates = discover(src, resolved_layout, Path(manifest) if manifest else None)
     names = load_name_map(Path(name_map) if name_map else None)
-    import_settings = _settings_for(resolved_layout, settings)
+    import_settings = _settings_for(resolved_layout, settings or ImportSettings())
     cache = DecompositionCache(out / "collision") if collision else None
     decomposition = preset(collision) if collision else None
     summary = LibrarySummary()

@@ -13,7 +13,7 @@ import pytest
 import trimesh
 
 from scene_gen.assets.collision import PRESETS, DecompositionCache
-from scene_gen.assets.importing import ImportSettings, MeshRejected, import_mesh
+from scene_gen.assets.importing import ImportSettings, import_mesh
 from scene_gen.assets.physics import physical_properties
 from scene_gen.assets.user_library import import_library
 from toolkit.contracts import MeshAsset, load
