@@ -1,0 +1,30 @@
+"""`tabletop convert SRC DST --to toscene|pointcept|ply [--from ...]`."""
+
+from __future__ import annotations
+
+import argparse
+
+from loaders.convert import FORMATS, convert_dataset
+
+
+def run_convert(args: argparse.Namespace) -> int:
+    result = convert_dataset(args.src, args.dst, to=args.to, from_=args.from_, progress=not args.no_progress)
+    print(
+        f"converted {result.scenes} scene(s) {result.source_format} -> {result.target_format} into "
+        f"{result.destination} ({result.copied_meta_files} meta_data file(s) copied)"
+    )
+    return 0
+
+
+def register_convert(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "convert",
+        help="convert scenes or whole datasets between TO-Scene, Pointcept folders and PLY (lossless)",
+        description="Convert a scene file/folder or a dataset root (its TO-<variant>/<split> tree and meta_data/).",
+    )
+    p.add_argument("src", help="a .npz/.ply scene, a Pointcept scene folder, or a dataset root")
+    p.add_argument("dst", help="output file or folder (dataset roots mirror their layout here)")
+    p.add_argument("--to", required=True, choices=FORMATS, help="target format")
+    p.add_argument("--from", dest="from_", choices=FORMATS, default=None, help="source format (default: detected)")
+    p.add_argument("--no-progress", action="store_true", help="hide the progress bar")
+    p.set_defaults(func=run_convert)

@@ -1,0 +1,199 @@
+"""Converting scenes and whole datasets between TO-Scene (.npz), Pointcept folders and PLY.
+
+Every format keeps the same dataset layout; only the scene entries differ:
+
+    toscene    <root>/TO-<variant>/<split>/<name>.npz
+    pointcept  <root>/TO-<variant>/<split>/<name>/{coord,color,segment,instance,bbox}.npy + meta.json
+    ply        <root>/TO-<variant>/<split>/<name>.ply
+
+`meta_data/` (split lists and class means) is copied byte for byte, so split lists keep working.
+Any folder structure below the root is mirrored (scenes are found by walking it, `meta_data`
+excluded). Every scene is read and validated (`loaders.toscene.validate_arrays`) before it is
+written, and every file is written atomically.
+
+Round trips are lossless: TO-Scene -> Pointcept -> TO-Scene and TO-Scene -> PLY -> TO-Scene give
+back every array with its dtype, shape and values bitwise, in the original key order and compression
+(for files written by `toolkit.io.npz_bytes`, even the bytes are identical). Inside Pointcept/PLY
+the dtypes may change as documented in `loaders.pointcept` and `loaders.ply`; the originals are
+recorded there and restored.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Iterator
+from dataclasses import dataclass
+from pathlib import Path
+
+from tqdm import tqdm
+
+from loaders.ply import read_scene_ply, write_scene_ply
+from loaders.pointcept import is_scene_folder, scene_arrays_from_folder, write_scene_folder
+from loaders.toscene.reader import SceneFormatError, emit_warnings, read_scene, validate_arrays
+from toolkit.errors import FormatError
+from toolkit.io import ensure_writable_dir, write_bytes_atomic, write_npz_atomic
+
+FORMATS = ("toscene", "pointcept", "ply")
+_SUFFIX = {"toscene": ".npz", "ply": ".ply", "pointcept": ""}
+
+
+@dataclass(frozen=True)
+class SceneData:
+    """A scene in TO-Scene key names with its original dtypes and key order."""
+
+    name: str
+    arrays: dict
+    compressed: bool = False
+
+
+@dataclass(frozen=True)
+class ConvertResult:
+    source_format: str
+    target_format: str
+    scenes: int
+    copied_meta_files: int
+    destination: Path
+
+
+def _check_format(fmt: str, what: str) -> str:
+    if fmt not in FORMATS:
+        raise FormatError(f"unknown {what} format {fmt!r}; known: {', '.join(FORMATS)}")
+    return fmt
+
+
+def _is_meta(name: str) -> bool:
+    return name.lower().replace("-", "_") == "meta_data"
+
+
+def _entries(root: Path) -> Iterator[tuple[str, Path]]:
+    """(format, path) of every scene entry below `root` (meta_data and temporaries excluded)."""
+    for dirpath, dirnames, filenames in os.walk(root):
+        here = Path(dirpath)
+        dirnames[:] = sorted(d for d in dirnames if not (here == root and _is_meta(d)))
+        keep = []
+        for d in dirnames:
+            if is_scene_folder(here / d):
+                yield "pointcept", here / d
+            else:
+                keep.append(d)
+        dirnames[:] = keep
+        for f in sorted(filenames):
+            if ".tmp-" in f:
+                continue
+            if f.endswith(".npz"):
+                yield "toscene", here / f
+            elif f.endswith(".ply"):
+                yield "ply", here / f
+
+
+def detect_format(src: str | os.PathLike[str]) -> str:
+    """"toscene", "pointcept" or "ply" for a scene file, a scene folder or a dataset root."""
+    src = Path(src)
+    if not src.exists():
+        raise FormatError(f"{src}: no such file or folder")
+    if src.is_file():
+        if src.suffix == ".npz":
+            return "toscene"
+        if src.suffix == ".ply":
+            return "ply"
+        raise FormatError(f"{src}: cannot tell the format (expected .npz, .ply or a Pointcept folder); use --from")
+    if is_scene_folder(src):
+        return "pointcept"
+    kinds = {fmt for fmt, _ in _entries(src)}
+    if len(kinds) == 1:
+        return kinds.pop()
+    if not kinds:
+        raise FormatError(
+            f"{src}: cannot tell the source format: no .npz, .ply or Pointcept scene folders (coord.npy) found; "
+            f"use --from {'|'.join(FORMATS)}"
+        )
+    raise FormatError(f"{src}: holds scenes of several formats ({', '.join(sorted(kinds))}); choose one with --from")
+
+
+def load_scene(path: str | os.PathLike[str], fmt: str | None = None) -> SceneData:
+    """Read and validate one scene of any format (FormatError naming the file otherwise)."""
+    path = Path(path)
+    fmt = _check_format(fmt or detect_format(path), "source")
+    if fmt == "toscene":
+        scene = read_scene(path)
+        return SceneData(path.stem, dict(scene.raw), scene.compressed)
+    if fmt == "pointcept":
+        arrays, compressed = scene_arrays_from_folder(path)
+        name = path.name
+    else:
+        arrays, compressed = read_scene_ply(path)
+        name = path.stem
+    problems, notes = validate_arrays(arrays)
+    if problems:
+        raise SceneFormatError(path, problems)
+    emit_warnings(path, notes)
+    return SceneData(name, arrays, compressed)
+
+
+def save_scene(scene: SceneData, path: str | os.PathLike[str], fmt: str) -> Path:
+    """Write a scene in `fmt` at `path` (a file, or a folder for Pointcept)."""
+    fmt = _check_format(fmt, "target")
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    if fmt == "toscene":
+        return write_npz_atomic(path, scene.arrays, compress=scene.compressed)
+    if fmt == "pointcept":
+        return write_scene_folder(path, scene.arrays, name=scene.name, compressed=scene.compressed)
+    return write_scene_ply(path, scene.arrays, compressed=scene.compressed)
+
+
+def target_path(folder: Path, name: str, fmt: str) -> Path:
+    return folder / f"{name}{_SUFFIX[fmt]}"
+
+
+def convert_scene(src: str | os.PathLike[str], dst: str | os.PathLike[str], to: str, from_: str | None = None) -> Path:
+    """Convert one scene; `dst` is the output file (or folder for Pointcept)."""
+    _check_format(to, "target")
+    return save_scene(load_scene(src, from_), dst, to)
+
+
+def convert_dataset(
+    src: str | os.PathLike[str],
+    dst: str | os.PathLike[str],
+    to: str,
+    from_: str | None = None,
+    progress: bool = True,
+) -> ConvertResult:
+    """Convert a whole dataset (or one scene) from `src` into `dst` in format `to`."""
+    src, dst = Path(src), Path(dst)
+    _check_format(to, "target")
+    fmt = _check_format(from_, "source") if from_ else detect_format(src)
+    if src.is_file() or (fmt == "pointcept" and is_scene_folder(src)):
+        name = src.stem if src.is_file() else src.name
+        if dst.suffix in (".npz", ".ply") or (to == "pointcept" and not dst.exists()):
+            out = dst
+        else:
+            out = target_path(dst, name, to)
+        ensure_writable_dir(out.parent)
+        convert_scene(src, out, to, fmt)
+        return ConvertResult(fmt, to, 1, 0, out)
+    if not src.is_dir():
+        raise FormatError(f"{src}: no such file or folder")
+    entries = [p for kind, p in _entries(src) if kind == fmt]
+    if not entries:
+        raise FormatError(f"{src}: no {fmt} scenes found")
+    if dst.resolve() == src.resolve():
+        raise FormatError(f"{dst}: the destination must differ from the source")
+    ensure_writable_dir(dst)
+    meta_files = []
+    for child in src.iterdir():
+        if child.is_dir() and _is_meta(child.name):
+            meta_files += [p for p in sorted(child.rglob("*")) if p.is_file() and ".tmp-" not in p.name]
+    for p in meta_files:
+        out = dst / p.relative_to(src)
+        out.parent.mkdir(parents=True, exist_ok=True)
+        with open(p, "rb") as f:
+            write_bytes_atomic(out, f.read())
+    for p in tqdm(entries, desc=f"convert {fmt} -> {to}", unit="scene", disable=not progress):
+        rel = p.relative_to(src)
+        scene = load_scene(p, fmt)
+        out = target_path(dst / rel.parent, scene.name, to)
+        if (to == "pointcept" and out.is_file()) or (to != "pointcept" and out.is_dir()):
+            raise FormatError(f"{out}: exists and is a {'file' if out.is_file() else 'folder'}; cannot write a {to} scene there")
+        save_scene(scene, out, to)
+    return ConvertResult(fmt, to, len(entries), len(meta_files), dst)

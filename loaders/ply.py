@@ -1,0 +1,279 @@
+"""A small PLY reader/writer on numpy structured arrays (no dependency), and TO-Scene <-> PLY.
+
+`write_ply` writes binary little-endian PLY; `read_ply` reads binary (either endianness) and ascii
+files with scalar properties, and list properties of constant length (triangle faces).
+
+Scene PLY files (ScanNet style): one `vertex` element with `x y z red green blue` and, for labelled
+scenes, `label` (raw TO-Scene semantic id) and `instance`; optional `nx ny nz` (normals) and one
+property per other 1-D extra key; one `bbox` element (`cx cy cz dx dy dz class_id`) for labelled
+scenes. A `comment toscene {...}` line records the original dtypes, key order and compression, so
+`PLY -> TO-Scene` restores every array bitwise. Dtype changes inside the PLY (restored on the way
+back): float16 -> float, 64-bit integers -> int/uint (values checked to fit), bool -> uchar, any
+byte order -> little-endian. Foreign PLY files (no toscene comment) read as xyz float32, colour
+uint8, label/instance int32, and their boxes are computed from the labels.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from collections.abc import Mapping
+from pathlib import Path
+
+import numpy as np
+
+from toolkit.errors import FormatError
+from toolkit.io import write_bytes_atomic
+
+PLY_TYPES = {
+    "char": "i1", "int8": "i1", "uchar": "u1", "uint8": "u1", "short": "i2", "int16": "i2",
+    "ushort": "u2", "uint16": "u2", "int": "i4", "int32": "i4", "uint": "u4", "uint32": "u4",
+    "float": "f4", "float32": "f4", "double": "f8", "float64": "f8",
+}
+_NAMES = {"i1": "char", "u1": "uchar", "i2": "short", "u2": "ushort", "i4": "int", "u4": "uint", "f4": "float", "f8": "double"}
+_MAX_HEADER = 1 << 16
+_MAX_ELEMENTS = 200_000_000
+
+
+def ply_dtype(dtype: np.dtype) -> np.dtype:
+    """The little-endian PLY type that holds every value of `dtype` (checked by the caller)."""
+    dtype = np.dtype(dtype)
+    if dtype.kind == "b":
+        return np.dtype("u1")
+    if dtype.kind == "f":
+        return np.dtype("<f8" if dtype.itemsize > 4 else "<f4")
+    if dtype.kind in "iu":
+        return np.dtype(f"<{dtype.kind}{min(dtype.itemsize, 4)}")
+    raise TypeError(f"dtype {dtype} has no PLY type")
+
+
+def write_ply(path: str | os.PathLike[str], elements: Mapping[str, np.ndarray], comments: tuple[str, ...] = ()) -> Path:
+    """Write structured arrays (one per element, scalar fields only) as binary little-endian PLY."""
+    header = ["ply", "format binary_little_endian 1.0", *(f"comment {c}" for c in comments)]
+    body = []
+    for name, arr in elements.items():
+        header.append(f"element {name} {len(arr)}")
+        fields = []
+        names = arr.dtype.names
+        for j, field in enumerate(names):
+            t = np.dtype(arr.dtype.fields[field][0])
+            base = t.subdtype[0] if t.subdtype else t
+            key = base.newbyteorder("<").str[1:]
+            if t.subdtype:  # a constant-length list: `<name>_count` precedes it
+                if j == 0 or names[j - 1] != f"{field}_count":
+                    raise TypeError(f"list field {field!r} of element {name!r} needs a preceding {field}_count field")
+                count_t = np.dtype(arr.dtype.fields[names[j - 1]][0]).newbyteorder("<").str[1:]
+                header[-1] = f"property list {_NAMES[count_t]} {_NAMES[key]} {field}"
+                fields.append((field, base.newbyteorder("<"), t.subdtype[1]))
+                continue
+            header.append(f"property {_NAMES[key]} {field}")
+            fields.append((field, base.newbyteorder("<")))
+        body.append(np.ascontiguousarray(arr.astype(np.dtype(fields))).tobytes())
+    header.append("end_header")
+    return write_bytes_atomic(path, ("\n".join(header) + "\n").encode("ascii") + b"".join(body))
+
+
+def read_ply(path: str | os.PathLike[str]) -> tuple[dict[str, np.ndarray], list[str]]:
+    """(structured array per element, comment lines) of a PLY file; FormatError on any problem."""
+    path = Path(path)
+    try:
+        with open(path, "rb") as f:
+            head = f.read(_MAX_HEADER)
+            end = head.find(b"end_header")
+            if not head.startswith(b"ply") or end < 0:
+                raise FormatError(f"{path}: not a PLY file (no 'ply' magic or no end_header in the first 64 KiB)")
+            nl = head.find(b"\n", end)
+            if nl < 0:
+                raise FormatError(f"{path}: truncated PLY header")
+            data_start = nl + 1
+            text = head[:end].decode("ascii", errors="replace")
+            f.seek(0, 2)
+            size = f.tell()
+            f.seek(data_start)
+            fmt, elements, comments = None, [], []
+            for line in text.splitlines()[1:]:
+                parts = line.split()
+                if not parts:
+                    continue
+                if parts[0] == "format":
+                    fmt = parts[1] if len(parts) > 1 else None
+                elif parts[0] in ("comment", "obj_info"):
+                    comments.append(line.split(None, 1)[1] if len(parts) > 1 else "")
+                elif parts[0] == "element" and len(parts) == 3 and parts[2].isdigit():
+                    elements.append((parts[1], int(parts[2]), []))
+                elif parts[0] == "property" and elements:
+                    if len(parts) == 3 and parts[1] in PLY_TYPES:
+                        elements[-1][2].append((parts[2], PLY_TYPES[parts[1]], None))
+                    elif len(parts) == 5 and parts[1] == "list" and parts[2] in PLY_TYPES and parts[3] in PLY_TYPES:
+                        elements[-1][2].append((parts[4], PLY_TYPES[parts[3]], PLY_TYPES[parts[2]]))
+                    else:
+                        raise FormatError(f"{path}: bad PLY property line {line!r}")
+                else:
+                    raise FormatError(f"{path}: bad PLY header line {line!r}")
+            if fmt not in ("binary_little_endian", "binary_big_endian", "ascii"):
+                raise FormatError(f"{path}: unsupported PLY format {fmt!r}")
+            out: dict[str, np.ndarray] = {}
+            if fmt == "ascii":
+                rest = f.read().decode("ascii", errors="replace").split()
+                pos = 0
+                for name, count, props in elements:
+                    if any(p[2] is not None for p in props):
+                        raise FormatError(f"{path}: list property in ascii element {name!r} is not supported")
+                    need = count * len(props)
+                    if count > _MAX_ELEMENTS or pos + need > len(rest):
+                        raise FormatError(f"{path}: element {name!r} is truncated ({count} declared)")
+                    vals = np.array(rest[pos:pos + need], dtype=np.float64).reshape(count, len(props))
+                    pos += need
+                    arr = np.zeros(count, np.dtype([(p[0], p[1]) for p in props]))
+                    for j, p in enumerate(props):
+                        arr[p[0]] = vals[:, j]
+                    out[name] = arr
+                return out, comments
+            order = "<" if fmt == "binary_little_endian" else ">"
+            offset = data_start
+            for name, count, props in elements:
+                if count > _MAX_ELEMENTS:
+                    raise FormatError(f"{path}: element {name!r} declares {count} entries (limit {_MAX_ELEMENTS})")
+                fields = []
+                for pname, t, count_t in props:
+                    if count_t is None:
+                        fields.append((pname, order + t))
+                    else:
+                        f.seek(offset + sum(np.dtype(order + x[1]).itemsize for x in fields))
+                        first = np.frombuffer(f.read(np.dtype(count_t).itemsize), order + count_t)
+                        k = int(first[0]) if first.size else 0
+                        fields += [(f"{pname}_count", order + count_t), (pname, order + t, (k,))]
+                dt = np.dtype(fields)
+                if offset + count * dt.itemsize > size:
+                    raise FormatError(
+                        f"{path}: element {name!r} is truncated ({count} x {dt.itemsize} bytes declared, "
+                        f"{size - offset} left)"
+                    )
+                f.seek(offset)
+                arr = np.frombuffer(f.read(count * dt.itemsize), dt, count=count)
+                for pname, _, count_t in props:
+                    if count_t is not None and count and not np.all(arr[f"{pname}_count"] == arr[f"{pname}_count"][0]):
+                        raise FormatError(f"{path}: list property {pname!r} of {name!r} has varying lengths (unsupported)")
+                out[name] = arr.astype(dt.newbyteorder("=")) if order == ">" else arr.copy()
+                offset += count * dt.itemsize
+            return out, comments
+    except OSError as exc:
+        raise FormatError(f"{path}: cannot read ({exc.strerror or exc})") from None
+    except (ValueError, TypeError) as exc:
+        raise FormatError(f"{path}: corrupt PLY ({exc})") from None
+
+
+# ----------------------------------------------------------------------------------- scenes
+
+_COMMENT = "toscene "
+
+
+def _fit(arr: np.ndarray, where: str) -> np.ndarray:
+    target = ply_dtype(arr.dtype)
+    out = arr.astype(target)
+    if not np.array_equal(out.astype(arr.dtype), arr):
+        raise FormatError(f"{where}: values of dtype {arr.dtype} do not fit PLY type {target}")
+    return out
+
+
+def write_scene_ply(path: str | os.PathLike[str], arrays: Mapping[str, np.ndarray], compressed: bool = False) -> Path:
+    """A scene (TO-Scene key names, any dtypes) as a PLY file that restores bitwise."""
+    path = Path(path)
+    xyz, color = arrays["xyz"], arrays["color"]
+    cols: list[tuple[str, np.ndarray]] = [(a, _fit(xyz[:, i], f"{path} xyz")) for i, a in enumerate("xyz")]
+    cols += [(c, _fit(color[:, i], f"{path} color")) for i, c in enumerate(("red", "green", "blue"))]
+    if "semantic_label" in arrays:
+        cols.append(("label", _fit(arrays["semantic_label"], f"{path} semantic_label")))
+    if "instance_label" in arrays:
+        cols.append(("instance", _fit(arrays["instance_label"], f"{path} instance_label")))
+    for key, arr in arrays.items():
+        if key in ("xyz", "color", "semantic_label", "instance_label", "bbox"):
+            continue
+        if key == "normal" and arr.shape == xyz.shape:
+            cols += [(c, _fit(arr[:, i], f"{path} normal")) for i, c in enumerate(("nx", "ny", "nz"))]
+        elif arr.shape == (len(xyz),):
+            cols.append((key, _fit(arr, f"{path} {key}")))
+        else:
+            raise FormatError(f"{path}: extra key {key!r} of shape {arr.shape} has no PLY vertex property")
+    vertex = np.zeros(len(xyz), np.dtype([(n, a.dtype) for n, a in cols]))
+    for n, a in cols:
+        vertex[n] = a
+    elements = {"vertex": vertex}
+    if "bbox" in arrays:
+        box = np.asarray(arrays["bbox"]).reshape(-1, 7)
+        names = ("cx", "cy", "cz", "dx", "dy", "dz", "class_id")
+        b = np.zeros(len(box), np.dtype([(n, ply_dtype(box.dtype)) for n in names]))
+        for i, n in enumerate(names):
+            b[n] = _fit(box[:, i], f"{path} bbox")
+        elements["bbox"] = b
+    meta = {
+        "keys": list(arrays),
+        "dtypes": {k: v.dtype.str for k, v in arrays.items()},
+        "shapes": {k: list(v.shape) for k, v in arrays.items() if k == "bbox"},
+        "compressed": bool(compressed),
+    }
+    return write_ply(path, elements, comments=(_COMMENT + json.dumps(meta, sort_keys=True),))
+
+
+def read_scene_ply(path: str | os.PathLike[str]) -> tuple[dict[str, np.ndarray], bool]:
+    """(TO-Scene arrays in their original dtypes and order, compressed flag) of a scene PLY file."""
+    path = Path(path)
+    elements, comments = read_ply(path)
+    meta = None
+    for c in comments:
+        if c.startswith(_COMMENT):
+            try:
+                meta = json.loads(c[len(_COMMENT):])
+            except json.JSONDecodeError:
+                raise FormatError(f"{path}: unreadable 'comment toscene' metadata") from None
+    if "vertex" not in elements:
+        raise FormatError(f"{path}: no 'vertex' element")
+    v = elements["vertex"]
+    names = set(v.dtype.names)
+    for need in ("x", "y", "z"):
+        if need not in names:
+            raise FormatError(f"{path}: vertex property {need!r} is missing")
+    arrays: dict[str, np.ndarray] = {"xyz": np.stack([v["x"], v["y"], v["z"]], axis=1)}
+    if {"red", "green", "blue"} <= names:
+        arrays["color"] = np.stack([v["red"], v["green"], v["blue"]], axis=1)
+    elif meta is None:
+        arrays["color"] = np.zeros((len(v), 3), np.uint8)
+    if "label" in names:
+        arrays["semantic_label"] = v["label"]
+    if "instance" in names:
+        arrays["instance_label"] = v["instance"]
+    if {"nx", "ny", "nz"} <= names:
+        arrays["normal"] = np.stack([v["nx"], v["ny"], v["nz"]], axis=1)
+    known = {"x", "y", "z", "red", "green", "blue", "alpha", "label", "instance", "nx", "ny", "nz"}
+    if "bbox" in elements:
+        b = elements["bbox"]
+        arrays["bbox"] = np.stack([b[n] for n in ("cx", "cy", "cz", "dx", "dy", "dz", "class_id")], axis=1)
+    if meta is None:
+        out = {"xyz": arrays["xyz"].astype(np.float32), "color": arrays["color"].astype(np.uint8)}
+        if "semantic_label" in arrays:
+            from loaders.toscene.writer import bboxes_from_labels
+
+            sem = arrays["semantic_label"].astype(np.int32)
+            inst = arrays.get("instance_label", np.zeros(len(v), np.int32)).astype(np.int32)
+            out["semantic_label"], out["instance_label"] = sem, inst
+            try:
+                out["bbox"] = arrays["bbox"].astype(np.float32) if "bbox" in arrays else bboxes_from_labels(
+                    out["xyz"], sem, inst)
+            except Exception as exc:
+                raise FormatError(f"{path}: cannot derive boxes from the labels ({exc})") from None
+        return out, False
+    try:
+        keys, dtypes = list(meta["keys"]), dict(meta["dtypes"])
+        for extra in names - known:
+            arrays[extra] = v[extra]
+        out = {}
+        for k in keys:
+            if k not in arrays:
+                raise FormatError(f"{path}: key {k!r} recorded in the toscene comment is not in the file")
+            a = arrays[k].astype(np.dtype(dtypes[k]))
+            if k == "bbox":
+                a = a.reshape(meta.get("shapes", {}).get("bbox", a.shape))
+            out[k] = np.ascontiguousarray(a)
+        return out, bool(meta.get("compressed", False))
+    except (KeyError, TypeError, ValueError) as exc:
+        raise FormatError(f"{path}: bad 'comment toscene' metadata ({exc})") from None

@@ -1,0 +1,107 @@
+"""Helpers shared by the scene exporters: element names and labels, physics, scene input, output checks."""
+
+from __future__ import annotations
+
+import os
+import re
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from toolkit.contracts import Scene, SceneElement, load
+from toolkit.errors import FormatError, OutputError
+from toolkit.io import ensure_writable_dir
+from toolkit.taxonomy import class_name
+
+_NODE_RE = re.compile(r"^e(\d+)_inst(\d+)_cls(\d+)$")
+
+
+def node_name(index: int, element: SceneElement) -> str:
+    """`e<index>_inst<instance>_cls<class id>`: the GLB node (and USD prim) name of `scene.elements[index]`.
+
+    The same format as `scene_gen.dataset.runner.gt_mesh_node_name`.
+    """
+    return f"e{index:03d}_inst{element.instance_id}_cls{element.class_id}"
+
+
+def parse_node_name(name: str) -> tuple[int, int, int] | None:
+    """(element index, instance id, class id) of a name made by `node_name`, or None."""
+    m = _NODE_RE.match(name)
+    return (int(m.group(1)), int(m.group(2)), int(m.group(3))) if m else None
+
+
+def safe_class_name(class_id: int) -> str:
+    """The class name with anything outside [A-Za-z0-9_] replaced by '_' (for MJCF / USD names)."""
+    return re.sub(r"[^A-Za-z0-9_]", "_", class_name(class_id))
+
+
+def is_object(element: SceneElement) -> bool:
+    return element.instance_id >= 1
+
+
+@dataclass(frozen=True)
+class RigidProperties:
+    """Rigid-body properties of an element in its object frame (see `scene_gen.assets.physics`).
+
+    Attributes:
+        mass: kg.  com: (3,) metres, object frame.  inertia: (3, 3) kg m^2 about the COM, object axes.
+        density: kg/m^3 used.  friction: sliding friction.  from_hull: True when the mesh was not
+        watertight and the properties come from its convex hull instead.
+    """
+
+    mass: float
+    com: np.ndarray
+    inertia: np.ndarray
+    density: float
+    friction: float
+    from_hull: bool = False
+
+
+def rigid_properties(element: SceneElement) -> RigidProperties:
+    """Mass, COM and inertia from the mesh volume and the class density (`class_physics`).
+
+    A mesh that is not watertight gets the properties of its convex hull (an upper bound on the mass).
+    """
+    import trimesh
+
+    from scene_gen.assets.physics import class_physics, physical_properties
+    from toolkit.errors import ContractError
+
+    density, friction = class_physics(class_name(element.class_id))
+    v, f = element.asset.vertices, element.asset.faces
+    from_hull = False
+    try:
+        props = physical_properties(v, f, density, friction)
+    except ContractError:
+        hull = trimesh.Trimesh(v, f, process=False).convex_hull
+        props = physical_properties(hull.vertices, hull.faces, density, friction)
+        from_hull = True
+    return RigidProperties(mass=props.mass, com=np.asarray(props.center_of_mass, np.float64),
+                           inertia=np.asarray(props.inertia, np.float64), density=props.density,
+                           friction=props.friction, from_hull=from_hull)
+
+
+def read_scene(path: str | os.PathLike[str]) -> Scene:
+    """A Scene from a saved `.npz` or from a dataset sidecar folder holding `scene.npz`.
+
+    FormatError (naming the path) when it does not exist or does not hold a scene.
+    """
+    path = Path(path)
+    if path.is_dir():
+        candidate = path / "scene.npz"
+        if not candidate.is_file():
+            raise FormatError(f"{path}: folder has no scene.npz (expected a saved Scene or a dataset sidecar folder)")
+        path = candidate
+    if not path.is_file():
+        raise FormatError(f"{path}: no such scene file")
+    return load(Scene, path)
+
+
+def check_output_file(path: str | os.PathLike[str]) -> Path:
+    """Prove `path` can be written as a file (its folder is created if needed); OutputError otherwise."""
+    path = Path(path)
+    if path.is_dir():
+        raise OutputError(f"output path {path} is a folder; expected a file name")
+    ensure_writable_dir(path.parent if str(path.parent) else Path("."))
+    return path
