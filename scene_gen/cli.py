@@ -38,3 +38,67 @@ def register_generate(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--quiet", action="store_true", help="no progress bar or summary")
     p.add_argument("overrides", nargs="*", metavar="KEY=VALUE", help="dotted config overrides")
     p.set_defaults(func=_run_generate)
+
+
+def _run_scenes(args: argparse.Namespace) -> int:
+    import json
+    from collections import Counter
+    from pathlib import Path
+
+    from scene_gen.dataset.config import resolve_generate_config
+    from scene_gen.scenes.build import SceneFailed, build_scene
+    from toolkit.contracts import save
+    from toolkit.errors import ConfigError
+    from toolkit.io import ensure_writable_dir, write_json_atomic, write_text_atomic
+    from toolkit.seeding import derive_seed
+    from toolkit.taxonomy import class_name
+
+    if args.num_scenes < 1:
+        raise ConfigError(f"--num-scenes must be >= 1, got {args.num_scenes}")
+    cfg = resolve_generate_config(args.preset, args.config, tuple(args.overrides))
+    out = ensure_writable_dir(Path(args.out))
+    counts, classes, failures, first_try, settle_s = [], Counter(), [], 0, []
+    for k in range(args.num_scenes):
+        scene_id = f"id{k}"
+        try:
+            built = build_scene(scene_id, derive_seed(args.seed, "scene", k), cfg)
+        except SceneFailed as exc:
+            failures.append({"scene_id": scene_id, "reasons": list(exc.reasons)})
+            continue
+        save(built.scene, out / f"{scene_id}.npz")
+        report = built.settle
+        write_json_atomic(out / f"{scene_id}.json", {
+            "scene_id": scene_id, "seed": built.seed, "attempt": built.attempt, "failed_attempts": list(built.failures),
+            "objects": [{"instance_id": o.instance_id, "class_name": class_name(o.class_id), "asset": o.asset.name}
+                        for o in built.scene.objects],
+            "skipped": list(built.skipped), "fell_off_table": list(report.removed) if report else [],
+            "max_penetration_m": report.max_penetration if report else None,
+            "max_speed_m_s": report.max_speed if report else None,
+        })
+        counts.append(len(built.scene.objects))
+        classes.update(class_name(o.class_id) for o in built.scene.objects)
+        first_try += built.attempt == 0
+        if report:
+            settle_s.append(built.seconds["settle"])
+    write_text_atomic(out / "failures.jsonl", "".join(json.dumps(f, sort_keys=True) + "\n" for f in failures))
+    made = len(counts)
+    print(f"scenes: {made} of {args.num_scenes} ({first_try} on the first try, {len(failures)} failed)")
+    if counts:
+        print(f"objects per scene: min {min(counts)}, median {sorted(counts)[len(counts) // 2]}, max {max(counts)}")
+        print("classes: " + ", ".join(f"{c} {n}" for c, n in classes.most_common()))
+    if settle_s:
+        print(f"settle seconds per scene: median {sorted(settle_s)[len(settle_s) // 2]:.3f}, max {max(settle_s):.3f}")
+    return 0 if made else 1
+
+
+def register_scenes(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("scenes", help="compose and settle scenes (MuJoCo) and save their descriptions",
+                       description="Compose tables with objects, settle them with MuJoCo, check them, and save each "
+                       "scene as a Scene contract (.npz) with a readable .json summary.")
+    p.add_argument("--out", required=True)
+    p.add_argument("--num-scenes", type=int, default=1)
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--preset", default="vanilla", help="vanilla or crowd")
+    p.add_argument("--config", default=None)
+    p.add_argument("overrides", nargs="*", metavar="KEY=VALUE")
+    p.set_defaults(func=_run_scenes)

@@ -10,7 +10,7 @@ from scene_gen.dataset.config import resolve_generate_config
 from scene_gen.dataset.runner import generate_dataset
 
 #: Settings of the shared dataset: small images keep the suite fast; geometry is the default.
-SMALL = ("sensor.width=424", "sensor.height=240", "sensor.num_views=6")
+SMALL = ("sensor.width=424", "sensor.height=240", "sensor.num_views=6", "physics.collision=convex")
 
 
 @pytest.fixture(scope="session")

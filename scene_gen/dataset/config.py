@@ -9,7 +9,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 from toolkit.config import (
     check,
@@ -36,6 +36,10 @@ class SceneConfig:
     max_placement_attempts: int = field(default=200, metadata=in_range(1, 100_000))
     floor: bool = True
     floor_margin: float = field(default=0.3, metadata=in_range(0.0, 3.0))
+    # Objects come from a pool of `asset_variants` meshes per class (0: a fresh mesh per object).
+    # The pool is fixed by `asset_pool_seed`, not by the run seed, so collision geometry is reused.
+    asset_variants: int = field(default=8, metadata=in_range(0, 100_000))
+    asset_pool_seed: int = 0
 
     def validate(self) -> None:
         if not self.classes:
@@ -48,6 +52,19 @@ class SceneConfig:
                 raise ConfigError(
                     f"config: scene.classes contains {name!r}, which has no procedural generator; available: {', '.join(known)}"
                 )
+
+
+@dataclass(frozen=True)
+class PhysicsConfig:
+    """MuJoCo settling of the composed scene (see scene_gen/scenes/settle.py)."""
+
+    settle: bool = True
+    collision: Literal["auto", "convex", "fast", "default", "fine"] = "auto"
+    timestep: float = field(default=0.002, metadata=in_range(1e-4, 0.01))
+    max_time: float = field(default=3.0, metadata=in_range(0.01, 60.0))
+    max_penetration: float = field(default=0.002, metadata=positive())
+    max_speed: float = field(default=0.001, metadata=positive())
+    retries: int = field(default=3, metadata=in_range(0, 100))
 
 
 @dataclass(frozen=True)
@@ -102,6 +119,7 @@ class OutputConfig:
 @dataclass(frozen=True)
 class GenerateConfig:
     scene: SceneConfig = SceneConfig()
+    physics: PhysicsConfig = PhysicsConfig()
     sensor: SensorConfig = SensorConfig()
     fusion: FusionConfig = FusionConfig()
     labels: LabelConfig = LabelConfig()

@@ -32,7 +32,7 @@ from loaders.toscene import split_line, variant_folder, write_class_means, write
 from scene_gen.dataset.config import GenerateConfig
 from scene_gen.fusion.labelling import label_exact
 from scene_gen.fusion.tsdf import TsdfFuser, TsdfSettings
-from scene_gen.scenes.compose import compose_scene
+from scene_gen.scenes.build import build_scene
 from scene_gen.sensor.raycast import RaycastRenderer
 from scene_gen.sensor.trajectory import OrbitScan
 from toolkit import __version__
@@ -43,7 +43,7 @@ from toolkit.io import atomic_path, ensure_writable_dir, remove_stale_temporarie
 from toolkit.seeding import derive_seed, make_rng
 from toolkit.taxonomy import class_name
 
-STAGES = ("compose", "render", "fuse", "label", "write")
+STAGES = ("compose", "settle", "render", "fuse", "label", "write")
 RUN_FILE = "run.json"
 SIDECAR_VERSION = 1
 
@@ -82,6 +82,9 @@ class SceneResult:
     cloud: LabelledCloud
     skipped: tuple[str, ...]
     seconds: dict[str, float] = field(default_factory=dict)
+    attempt: int = 0
+    failures: tuple[str, ...] = ()
+    removed: tuple[str, ...] = ()
 
 
 def intrinsics_of(cfg: GenerateConfig) -> CameraIntrinsics:
@@ -97,12 +100,9 @@ def tsdf_settings_of(cfg: GenerateConfig) -> TsdfSettings:
 
 def make_scene(job: SceneJob, cfg: GenerateConfig) -> SceneResult:
     """Run every stage for one scene in memory (nothing is written)."""
-    seconds: dict[str, float] = {}
-    t0 = time.perf_counter()
-    composed = compose_scene(job.scene_id, job.seed, cfg.scene)
-    scene = composed.scene
-    t1 = time.perf_counter()
-    seconds["compose"] = t1 - t0
+    built = build_scene(job.scene_id, job.seed, cfg)
+    scene = built.scene
+    seconds: dict[str, float] = dict(built.seconds)
 
     scan = OrbitScan(cfg.sensor.num_views, cfg.sensor.distance, cfg.sensor.elevation_deg, cfg.sensor.target_spread)
     cameras = scan.cameras(make_rng(job.seed, "cameras"), intrinsics_of(cfg), scene.table_top_height, scene.table_top_size)
@@ -124,7 +124,9 @@ def make_scene(job: SceneJob, cfg: GenerateConfig) -> SceneResult:
     t3 = time.perf_counter()
     cloud = label_exact(scene, points, cfg.labels.max_distance, geometry=renderer.geometry)
     seconds["label"] = time.perf_counter() - t3
-    return SceneResult(job=job, scene=scene, cameras=cameras, cloud=cloud, skipped=composed.skipped, seconds=seconds)
+    return SceneResult(job=job, scene=scene, cameras=cameras, cloud=cloud, skipped=built.skipped, seconds=seconds,
+                       attempt=built.attempt, failures=built.failures,
+                       removed=built.settle.removed if built.settle is not None else ())
 
 
 # ----------------------------------------------------------------------------------------- paths
@@ -198,6 +200,9 @@ def sidecar_record(result: SceneResult, cfg: GenerateConfig, run_seed: int, pres
             for b in scene.background
         ],
         "skipped_objects": list(result.skipped),
+        "fell_off_table": list(result.removed),
+        "attempt": result.attempt,
+        "failed_attempts": list(result.failures),
         "intrinsics": None if k is None else {"width": k.width, "height": k.height, "fx": k.fx, "fy": k.fy, "cx": k.cx, "cy": k.cy},
         "cameras": [{"name": c.name, "T_world_from_camera": _matrix(c.T_world_from_camera)} for c in result.cameras],
         "points": len(cloud),

@@ -5,6 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from scene_gen.assets.library import procedural_asset
+from scene_gen.assets.pool import pool_asset
 from scene_gen.scenes.layout import PlacementSettings, place_objects
 from scene_gen.scenes.table import make_floor, make_table, sample_table_spec
 from toolkit.contracts import Scene
@@ -35,7 +36,11 @@ def compose_scene(scene_id: str, seed: int, cfg) -> ComposedScene:
     pick_rng = make_rng(seed, "objects")
     count = int(pick_rng.integers(cfg.num_objects[0], cfg.num_objects[1] + 1))
     classes = [cfg.classes[int(i)] for i in pick_rng.integers(len(cfg.classes), size=count)]
-    assets = [procedural_asset(name, make_rng(seed, "asset", k), tag=f"{scene_id}-{k}") for k, name in enumerate(classes)]
+    if cfg.asset_variants > 0:
+        variants = pick_rng.integers(cfg.asset_variants, size=count)
+        assets = [pool_asset(cfg.asset_pool_seed, name, int(v)) for name, v in zip(classes, variants, strict=True)]
+    else:  # a fresh mesh per object: most variety, but no collision geometry is ever reused
+        assets = [procedural_asset(name, make_rng(seed, "asset", k), tag=f"{scene_id}-{k}") for k, name in enumerate(classes)]
 
     settings = PlacementSettings(min_gap=cfg.min_gap, edge_margin=cfg.edge_margin, max_attempts=cfg.max_placement_attempts)
     placed, skipped = place_objects(make_rng(seed, "placement"), assets, spec.top_size, spec.height, settings)

@@ -3,7 +3,7 @@
 Objects rest in their canonical upright pose (lowest point at z = 0 in the object frame) on the
 top surface. Candidate poses are drawn by rejection sampling with a bounded number of attempts;
 a candidate is kept when its mesh stays at least `min_gap` metres from every object already placed
-(FCL distance queries through trimesh's CollisionManager) and its footprint lies inside the top
+(exact FCL distance queries, after a bounding-box pre-check) and its footprint lies inside the top
 minus `edge_margin`.
 """
 
@@ -12,7 +12,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-import trimesh
 
 from toolkit.contracts import MeshAsset, SceneElement
 
@@ -34,6 +33,22 @@ def yaw_pose(x: float, y: float, z: float, yaw: float) -> np.ndarray:
     return T
 
 
+def _bvh(asset: MeshAsset):
+    import fcl
+
+    model = fcl.BVHModel()
+    model.beginModel(len(asset.vertices), len(asset.faces))
+    model.addSubModel(np.ascontiguousarray(asset.vertices, np.float64), np.ascontiguousarray(asset.faces, np.int32))
+    model.endModel()
+    return model
+
+
+def _fcl_transform(T: np.ndarray):
+    import fcl
+
+    return fcl.Transform(T[:3, :3], T[:3, 3])
+
+
 def place_objects(
     rng: np.random.Generator,
     assets: list[MeshAsset],
@@ -41,13 +56,23 @@ def place_objects(
     top_height: float,
     settings: PlacementSettings = PlacementSettings(),
 ) -> tuple[list[SceneElement], list[str]]:
-    """Place `assets` in order; returns (placed elements with instance ids 1.., names of skipped assets)."""
-    manager = trimesh.collision.CollisionManager()
+    """Place `assets` in order; returns (placed elements with instance ids 1.., names of skipped assets).
+
+    A candidate whose xy bounding box, grown by `min_gap`, overlaps no placed object's box is
+    accepted at once (its meshes are then at least `min_gap` apart). Otherwise an exact FCL
+    distance query against the placed meshes decides. Each asset's BVH is built once.
+    """
+    import fcl
+
     placed: list[SceneElement] = []
+    boxes: list[np.ndarray] = []  # (4,) xmin, ymin, xmax, ymax of each placed object
+    objects: list = []  # fcl.CollisionObject of each placed object
     skipped: list[str] = []
     half = np.asarray(top_size) / 2.0 - settings.edge_margin
+    bvhs: dict[int, object] = {}
     for asset in assets:
-        mesh = trimesh.Trimesh(asset.vertices, asset.faces, process=False)
+        bvh = bvhs.setdefault(id(asset), _bvh(asset))
+        query = fcl.CollisionObject(bvh, fcl.Transform())
         xy = asset.vertices[:, :2]
         pose = None
         for _ in range(settings.max_attempts):
@@ -60,14 +85,30 @@ def place_objects(
                 continue  # too big for the top at this yaw
             x, y = rng.uniform(room_lo, room_hi)
             candidate = yaw_pose(x, y, top_height, yaw)
-            if placed and manager.min_distance_single(mesh, transform=candidate) < settings.min_gap:
-                continue
+            box = np.array([x + lo_r[0], y + lo_r[1], x + hi_r[0], y + hi_r[1]])
+            if boxes:
+                grown = box + np.array([-1, -1, 1, 1]) * settings.min_gap
+                others = np.asarray(boxes)
+                near = np.nonzero((others[:, 0] < grown[2]) & (others[:, 2] > grown[0])
+                                  & (others[:, 1] < grown[3]) & (others[:, 3] > grown[1]))[0]
+                if len(near):
+                    query.setTransform(_fcl_transform(candidate))
+                    too_close = False
+                    for j in near:
+                        result = fcl.DistanceResult()
+                        d = fcl.distance(query, objects[j], fcl.DistanceRequest(), result)
+                        if d < settings.min_gap:
+                            too_close = True
+                            break
+                    if too_close:
+                        continue
             pose = candidate
             break
         if pose is None:
             skipped.append(asset.name)
             continue
         instance_id = len(placed) + 1
-        manager.add_object(f"inst{instance_id}", mesh, transform=pose)
+        objects.append(fcl.CollisionObject(bvh, _fcl_transform(pose)))
+        boxes.append(box)
         placed.append(SceneElement(instance_id=instance_id, asset=asset, T_world_from_object=pose))
     return placed, skipped

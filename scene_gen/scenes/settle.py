@@ -1,0 +1,244 @@
+"""Settling a composed scene with MuJoCo physics.
+
+The model is built in memory with `mujoco.MjSpec`:
+    floor       a plane at z = 0 (when the scene has a floor) or nothing
+    background  static bodies; each collides through its convex hull (for a table that is the
+                block under its top, which collides like the table for everything on the top)
+    objects     free bodies at their composed poses, colliding through their collision hulls
+                (`collision_hulls`), with mass and inertia from the class density
+Then it simulates until every object has been at rest for `rest_time` seconds, or until
+`max_time`. Objects that fell off the table are removed. The final poses are written back
+into a new Scene, and the state is checked: penetration depth, speeds, support and NaN.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, replace
+
+import numpy as np
+import trimesh
+
+from scene_gen.assets.collision import DecompositionCache, preset
+from scene_gen.assets.physics import class_physics, physical_properties
+from toolkit.contracts import MeshAsset, Scene, SceneElement
+from toolkit.taxonomy import FLOOR_ID, class_name
+
+
+@dataclass(frozen=True)
+class SettleSettings:
+    """Attributes:
+    timestep: physics step (s).  max_time: simulated-time cap (s).  rest_speed: an object is at rest
+    below this linear speed (m/s) and `rest_spin` angular speed (rad/s).  rest_time: how long all
+    objects must stay at rest (s).  collision: "auto" (one convex hull when the mesh is nearly convex,
+    CoACD otherwise), "convex", or a CoACD preset name ("fast", "default", "fine").
+    convex_ratio: "auto" uses one hull when volume / hull volume is at least this.
+    solref_timeconst: contact stiffness time constant (s); smaller = stiffer, less penetration.
+    fell_margin: an object whose lowest point ends lower than the table top minus this (m) has fallen.
+    """
+
+    timestep: float = 0.002
+    max_time: float = 3.0
+    rest_speed: float = 1e-3
+    rest_spin: float = 0.02
+    rest_time: float = 0.1
+    collision: str = "auto"
+    convex_ratio: float = 0.9
+    solref_timeconst: float = 0.004
+    fell_margin: float = 0.02
+
+
+@dataclass(frozen=True, eq=False)
+class SettleReport:
+    """Outcome of settling.
+
+    Attributes:
+        scene: the settled scene (fallen objects removed, poses updated).
+        removed: asset names of objects that fell off the table.
+        at_rest: whether every object came to rest before max_time.
+        sim_time: simulated seconds.  wall_time: seconds it took.  steps: physics steps.
+        max_penetration: deepest contact penetration at the end (m, >= 0).
+        max_speed: highest object speed at the end (m/s).
+        unsupported: asset names of objects touching nothing at the end.
+        finite: no NaN/inf anywhere in the final state.
+    """
+
+    scene: Scene
+    removed: tuple[str, ...]
+    at_rest: bool
+    sim_time: float
+    wall_time: float
+    steps: int
+    max_penetration: float
+    max_speed: float
+    unsupported: tuple[str, ...]
+    finite: bool
+
+    def problems(self, max_penetration: float = 0.002, max_speed: float = 1e-3) -> list[str]:
+        """Why this scene is not valid (empty when it is)."""
+        out = []
+        if not self.finite:
+            out.append("non-finite state")
+        if not self.at_rest:
+            out.append(f"not at rest after {self.sim_time:.2f} s")
+        if self.max_penetration > max_penetration:
+            out.append(f"penetration {self.max_penetration * 1e3:.2f} mm > {max_penetration * 1e3:.1f} mm")
+        if self.max_speed >= max_speed:
+            out.append(f"speed {self.max_speed * 1e3:.2f} mm/s >= {max_speed * 1e3:.1f} mm/s")
+        if self.unsupported:
+            out.append(f"unsupported objects: {', '.join(self.unsupported)}")
+        return out
+
+
+def _convex_hull(asset: MeshAsset) -> tuple[np.ndarray, np.ndarray]:
+    hull = trimesh.Trimesh(asset.vertices, asset.faces, process=False).convex_hull
+    return np.asarray(hull.vertices), np.asarray(hull.faces, np.int32)
+
+
+def collision_hulls(asset: MeshAsset, settings: SettleSettings, cache: DecompositionCache | None = None) -> list[tuple[np.ndarray, np.ndarray]]:
+    """Convex parts (vertices, faces) in the asset frame used for the asset's collisions."""
+    mode = settings.collision
+    if mode == "convex":
+        return [_convex_hull(asset)]
+    if mode == "auto":
+        mesh = trimesh.Trimesh(asset.vertices, asset.faces, process=False)
+        hull = mesh.convex_hull
+        if mesh.is_watertight and mesh.volume > 0 and mesh.volume >= settings.convex_ratio * hull.volume:
+            return [(np.asarray(hull.vertices), np.asarray(hull.faces, np.int32))]
+        mode = "fast"
+    cache = cache or DecompositionCache()
+    return list(cache.decompose(asset.vertices, asset.faces, preset(mode)).hulls)
+
+
+def _quat_wxyz(R: np.ndarray) -> np.ndarray:
+    q = np.empty(4)
+    import mujoco
+
+    mujoco.mju_mat2Quat(q, np.ascontiguousarray(R, np.float64).reshape(-1))
+    return q
+
+
+def _pose_from(pos: np.ndarray, quat: np.ndarray) -> np.ndarray:
+    import mujoco
+
+    R = np.empty(9)
+    mujoco.mju_quat2Mat(R, quat)
+    T = np.eye(4)
+    T[:3, :3] = R.reshape(3, 3)
+    T[:3, 3] = pos
+    return T
+
+
+def build_spec(scene: Scene, settings: SettleSettings, cache: DecompositionCache | None = None):
+    """(MjSpec, object body names in scene.objects order)."""
+    import mujoco
+
+    spec = mujoco.MjSpec()
+    spec.option.timestep = settings.timestep
+    spec.option.cone = mujoco.mjtCone.mjCONE_ELLIPTIC
+    spec.option.impratio = 10.0
+    solref = [settings.solref_timeconst, 1.0]
+    world = spec.worldbody
+    for k, element in enumerate(scene.background):
+        if element.class_id == FLOOR_ID:
+            world.add_geom(name="floor", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[0, 0, 1], solref=solref)
+            continue
+        verts, faces = _convex_hull(element.asset)
+        mesh_name = f"bg{k}_hull"
+        spec.add_mesh(name=mesh_name, uservert=verts.reshape(-1).tolist(), userface=faces.reshape(-1).tolist())
+        T = element.T_world_from_object
+        world.add_geom(name=f"bg{k}", type=mujoco.mjtGeom.mjGEOM_MESH, meshname=mesh_name, pos=T[:3, 3],
+                       quat=_quat_wxyz(T[:3, :3]), solref=solref)
+    names = []
+    for obj in scene.objects:
+        cls = class_name(obj.class_id)
+        density, friction = class_physics(cls)
+        props = physical_properties(obj.asset.vertices, obj.asset.faces, density, friction)
+        T = obj.T_world_from_object
+        name = f"obj{obj.instance_id}"
+        body = world.add_body(name=name, pos=T[:3, 3], quat=_quat_wxyz(T[:3, :3]))
+        body.add_freejoint()
+        inertia = np.asarray(props.inertia)
+        body.explicitinertial = True
+        body.mass = props.mass
+        body.ipos = props.center_of_mass
+        body.fullinertia = [inertia[0, 0], inertia[1, 1], inertia[2, 2], inertia[0, 1], inertia[0, 2], inertia[1, 2]]
+        for h, (verts, faces) in enumerate(collision_hulls(obj.asset, settings, cache)):
+            mesh_name = f"{name}_hull{h}"
+            spec.add_mesh(name=mesh_name, uservert=verts.reshape(-1).tolist(), userface=np.asarray(faces).reshape(-1).tolist())
+            body.add_geom(type=mujoco.mjtGeom.mjGEOM_MESH, meshname=mesh_name, friction=[friction, 0.005, 0.0001],
+                          solref=solref, mass=0, density=0, condim=4)
+        names.append(name)
+    return spec, names
+
+
+def settle(scene: Scene, settings: SettleSettings = SettleSettings(), cache: DecompositionCache | None = None) -> SettleReport:
+    """Simulate `scene` until at rest (or the time cap); drop fallen objects; check the final state."""
+    import mujoco
+
+    t_wall = time.perf_counter()
+    spec, names = build_spec(scene, settings, cache)
+    model = spec.compile()
+    data = mujoco.MjData(model)
+    body_ids = [model.body(n).id for n in names]
+    dof = np.array([model.jnt_dofadr[model.body_jntadr[b]] for b in body_ids], np.int64)
+    max_steps = int(np.ceil(settings.max_time / settings.timestep))
+    rest_needed = max(1, int(np.ceil(settings.rest_time / settings.timestep)))
+    check_every = 5
+    rest_steps = 0
+    at_rest = False
+    steps = 0
+    while steps < max_steps:
+        mujoco.mj_step(model, data, nstep=check_every)
+        steps += check_every
+        if not body_ids:
+            at_rest = True
+            break
+        qvel = data.qvel
+        lin = np.linalg.norm(np.stack([qvel[d:d + 3] for d in dof]), axis=1)
+        ang = np.linalg.norm(np.stack([qvel[d + 3:d + 6] for d in dof]), axis=1)
+        if not np.all(np.isfinite(lin)):
+            break
+        if lin.max() < settings.rest_speed and ang.max() < settings.rest_spin:
+            rest_steps += check_every
+            if rest_steps >= rest_needed:
+                at_rest = True
+                break
+        else:
+            rest_steps = 0
+    mujoco.mj_forward(model, data)
+    finite = bool(np.all(np.isfinite(data.qpos)) and np.all(np.isfinite(data.qvel)))
+
+    kept, removed, speeds = [], [], []
+    supported_bodies = set()
+    penetration = 0.0
+    for i in range(data.ncon):
+        c = data.contact[i]
+        penetration = max(penetration, -float(c.dist))
+        b1, b2 = model.geom_bodyid[c.geom1], model.geom_bodyid[c.geom2]
+        supported_bodies.update((int(b1), int(b2)))
+    unsupported = []
+    for obj, b, d in zip(scene.objects, body_ids, dof, strict=True):
+        T = _pose_from(data.xpos[b].copy(), data.xquat[b].copy())
+        lowest = float((obj.asset.vertices @ T[:3, :3].T + T[:3, 3])[:, 2].min())
+        if not finite or lowest < scene.table_top_height - settings.fell_margin:
+            removed.append(obj.asset.name)
+            continue
+        if b not in supported_bodies:
+            unsupported.append(obj.asset.name)
+        speeds.append(float(np.linalg.norm(data.qvel[d:d + 3])))
+        kept.append(replace(obj, T_world_from_object=_orthonormal(T)))
+    settled = replace(scene, objects=tuple(kept))
+    return SettleReport(
+        scene=settled, removed=tuple(removed), at_rest=at_rest, sim_time=steps * settings.timestep,
+        wall_time=time.perf_counter() - t_wall, steps=steps, max_penetration=penetration,
+        max_speed=max(speeds, default=0.0), unsupported=tuple(unsupported), finite=finite,
+    )
+
+
+def _orthonormal(T: np.ndarray) -> np.ndarray:
+    """Re-orthonormalise the rotation (MuJoCo's quaternions are unit to ~1e-9; the contract checks 1e-6)."""
+    U, _, Vt = np.linalg.svd(T[:3, :3])
+    out = T.copy()
+    out[:3, :3] = U @ Vt
+    return out
