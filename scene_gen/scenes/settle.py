@@ -21,7 +21,8 @@ import trimesh
 
 from scene_gen.assets.collision import DecompositionCache, preset
 from scene_gen.assets.physics import class_physics, physical_properties
-from toolkit.contracts import MeshAsset, Scene, SceneElement
+from toolkit.contracts import MeshAsset, Scene
+from toolkit.errors import ContractError
 from toolkit.taxonomy import FLOOR_ID, class_name
 
 
@@ -153,7 +154,11 @@ def build_spec(scene: Scene, settings: SettleSettings, cache: DecompositionCache
     for obj in scene.objects:
         cls = class_name(obj.class_id)
         density, friction = class_physics(cls)
-        props = physical_properties(obj.asset.vertices, obj.asset.faces, density, friction)
+        try:
+            props = physical_properties(obj.asset.vertices, obj.asset.faces, density, friction)
+        except ContractError:  # an open mesh has no volume: take its convex hull's mass properties
+            hv, hf = _convex_hull(obj.asset)
+            props = physical_properties(hv, hf, density, friction)
         T = obj.T_world_from_object
         name = f"obj{obj.instance_id}"
         body = world.add_body(name=name, pos=T[:3, 3], quat=_quat_wxyz(T[:3, :3]))
