@@ -53,7 +53,7 @@ check-full: setup
 	$(BIN)/ruff check toolkit scene_gen loaders training tests benchmarks
 
 bench: setup
-	$(BIN)/python benchmarks/bench_pipeline.py
+	@for b in benchmarks/bench_*.py; do echo "== $$b"; $(BIN)/python $$b; done
 
 lint: setup
 	$(BIN)/ruff check toolkit scene_gen loaders training tests benchmarks

@@ -35,6 +35,19 @@ def yaw_randomised_sorted_extents(meshes: Iterable[trimesh.Trimesh], rng: np.ran
     return np.mean(rows, axis=0)
 
 
+def yaw_randomised_mean_extents(meshes: Iterable[trimesh.Trimesh], rng: np.random.Generator) -> np.ndarray:
+    """Mean (dx, dy, dz) of each mesh's AABB at a uniformly random yaw, horizontal means then sorted.
+
+    This is the dataset's own statistic: TO-Scene's class means are per-axis means of scene AABBs,
+    sorted here as (larger, smaller, height) to compare with `sorted_prior`. Sorting each sample
+    before averaging would instead give E[max(dx, dy)], which for a knife is about 35 % above its
+    mean dx whatever its shape.
+    """
+    rows = np.array([aabb_extents_at_yaw(np.asarray(m.vertices), rng.uniform(0.0, 2.0 * np.pi)) for m in meshes])
+    mean = rows.mean(axis=0)
+    return np.array([max(mean[0], mean[1]), min(mean[0], mean[1]), mean[2]])
+
+
 def sorted_prior(mean_size: tuple[float, float, float]) -> np.ndarray:
     """The dataset's mean size as (larger horizontal, smaller horizontal, height)."""
     dx, dy, dz = mean_size

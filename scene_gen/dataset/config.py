@@ -31,6 +31,9 @@ class SceneConfig:
     table_size_x: tuple[float, float] = field(default=(0.9, 1.4), metadata=ordered_pair(0.3, 3.0))
     table_size_y: tuple[float, float] = field(default=(0.6, 0.9), metadata=ordered_pair(0.3, 3.0))
     table_height: tuple[float, float] = field(default=(0.68, 0.78), metadata=ordered_pair(0.3, 1.5))
+    table_styles: tuple[Literal["four_legs", "round", "desk"], ...] = ("four_legs", "round", "desk")
+    # chairs (NYU40 5, background) around the table, like the surroundings of a TO-Vanilla crop
+    chairs: tuple[int, int] = field(default=(0, 2), metadata=ordered_pair(0, 4))
     min_gap: float = field(default=0.01, metadata=in_range(0.0, 0.5))
     edge_margin: float = field(default=0.03, metadata=in_range(0.0, 0.5))
     max_placement_attempts: int = field(default=200, metadata=in_range(1, 100_000))
@@ -42,6 +45,8 @@ class SceneConfig:
     asset_pool_seed: int = 0
 
     def validate(self) -> None:
+        if not self.table_styles:
+            raise ConfigError("config: scene.table_styles must name at least one style")
         if not self.classes:
             raise ConfigError("config: scene.classes must name at least one class")
         from scene_gen.assets.library import procedural_class_names

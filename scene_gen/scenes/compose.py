@@ -2,13 +2,18 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
-from scene_gen.assets.library import procedural_asset
+import numpy as np
+
+from scene_gen.assets.library import procedural_asset, sample_color
 from scene_gen.assets.pool import pool_asset
 from scene_gen.scenes.layout import PlacementSettings, place_objects
-from scene_gen.scenes.table import make_floor, make_table, sample_table_spec
-from toolkit.contracts import Scene
+from scene_gen.scenes.table import make_chairs, make_floor, make_table, sample_table_spec
+
+#: The floor reaches at least this far beyond the top when there are chairs, so it is under them.
+CHAIR_FLOOR_MARGIN = 0.8
+from toolkit.contracts import MeshAsset, Scene
 from toolkit.seeding import make_rng
 
 
@@ -25,13 +30,24 @@ class ComposedScene:
     skipped: tuple[str, ...]
 
 
+def recolored(asset: MeshAsset, rgb: np.ndarray) -> MeshAsset:
+    """`asset` painted in `rgb` when it has one colour; assets with painted parts keep theirs."""
+    colors = asset.vertex_colors
+    if len(colors) and np.all(colors == colors[0]):
+        return replace(asset, vertex_colors=np.broadcast_to(rgb, colors.shape))
+    return asset
+
+
 def compose_scene(scene_id: str, seed: int, cfg) -> ComposedScene:
     """Compose the scene for `seed` under a `SceneConfig` `cfg` (same seed -> same scene, bit for bit)."""
     table_rng = make_rng(seed, "table")
-    spec = sample_table_spec(table_rng, cfg.table_size_x, cfg.table_size_y, cfg.table_height)
+    spec = sample_table_spec(table_rng, cfg.table_size_x, cfg.table_size_y, cfg.table_height, cfg.table_styles)
     background = [make_table(table_rng, spec)]
+    chairs = make_chairs(make_rng(seed, "chairs"), spec, int(make_rng(seed, "chair-count").integers(cfg.chairs[0], cfg.chairs[1] + 1)))
+    background += chairs
     if cfg.floor:
-        background.insert(0, make_floor(table_rng, spec, cfg.floor_margin))
+        margin = max(cfg.floor_margin, CHAIR_FLOOR_MARGIN) if chairs else cfg.floor_margin
+        background.insert(0, make_floor(table_rng, spec, margin))
 
     pick_rng = make_rng(seed, "objects")
     count = int(pick_rng.integers(cfg.num_objects[0], cfg.num_objects[1] + 1))
@@ -39,11 +55,14 @@ def compose_scene(scene_id: str, seed: int, cfg) -> ComposedScene:
     if cfg.asset_variants > 0:
         variants = pick_rng.integers(cfg.asset_variants, size=count)
         assets = [pool_asset(cfg.asset_pool_seed, name, int(v)) for name, v in zip(classes, variants, strict=True)]
+        # the pool fixes geometry; one-colour assets get a colour of their own in every scene
+        color_rng = make_rng(seed, "colors")
+        assets = [recolored(a, sample_color(color_rng, n)) for a, n in zip(assets, classes, strict=True)]
     else:  # a fresh mesh per object: most variety, but no collision geometry is ever reused
         assets = [procedural_asset(name, make_rng(seed, "asset", k), tag=f"{scene_id}-{k}") for k, name in enumerate(classes)]
 
     settings = PlacementSettings(min_gap=cfg.min_gap, edge_margin=cfg.edge_margin, max_attempts=cfg.max_placement_attempts)
-    placed, skipped = place_objects(make_rng(seed, "placement"), assets, spec.top_size, spec.height, settings)
+    placed, skipped = place_objects(make_rng(seed, "placement"), assets, spec.top_size, spec.height, settings, spec.shape)
     scene = Scene(
         scene_id=scene_id,
         seed=seed,
@@ -51,5 +70,6 @@ def compose_scene(scene_id: str, seed: int, cfg) -> ComposedScene:
         background=tuple(background),
         table_top_height=spec.height,
         table_top_size=spec.top_size,
+        table_top_shape=spec.shape,
     )
     return ComposedScene(scene=scene, skipped=tuple(skipped))

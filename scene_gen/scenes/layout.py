@@ -55,8 +55,12 @@ def place_objects(
     top_size: tuple[float, float],
     top_height: float,
     settings: PlacementSettings = PlacementSettings(),
+    shape: str = "rect",
 ) -> tuple[list[SceneElement], list[str]]:
     """Place `assets` in order; returns (placed elements with instance ids 1.., names of skipped assets).
+
+    `shape` is the top's outline: "rect" (top_size = (dx, dy)) or "round" (diameter top_size[0]);
+    every footprint stays `edge_margin` inside it.
 
     A candidate whose xy bounding box, grown by `min_gap`, overlaps no placed object's box is
     accepted at once (its meshes are then at least `min_gap` apart). Otherwise an exact FCL
@@ -69,6 +73,7 @@ def place_objects(
     objects: list = []  # fcl.CollisionObject of each placed object
     skipped: list[str] = []
     half = np.asarray(top_size) / 2.0 - settings.edge_margin
+    radius = top_size[0] / 2.0 - settings.edge_margin
     bvhs: dict[int, object] = {}
     for asset in assets:
         bvh = bvhs.setdefault(id(asset), _bvh(asset))
@@ -84,6 +89,8 @@ def place_objects(
             if np.any(room_lo > room_hi):
                 continue  # too big for the top at this yaw
             x, y = rng.uniform(room_lo, room_hi)
+            if shape == "round" and np.max(np.linalg.norm(rotated + (x, y), axis=1)) > radius:
+                continue  # the footprint leaves the round top
             candidate = yaw_pose(x, y, top_height, yaw)
             box = np.array([x + lo_r[0], y + lo_r[1], x + hi_r[0], y + hi_r[1]])
             if boxes:

@@ -52,7 +52,7 @@ def test_layout_and_split_lists(small_dataset):
 
 
 def test_npz_contents_follow_the_format(small_dataset):
-    allowed = set(tabletop_ids()) | {7, 2, 0}
+    allowed = set(tabletop_ids()) | {7, 2, 5, 0}  # tabletop, table, floor, chair, unannotated
     for f in _scene_files(small_dataset):
         with zipfile.ZipFile(f) as zf:
             assert [i.filename for i in zf.infolist()] == [f"{k}.npy" for k in TOSCENE_KEYS]

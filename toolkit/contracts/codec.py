@@ -64,6 +64,8 @@ def _dec(tp: Any, v: Any, arrays: dict[str, np.ndarray], where: str) -> Any:
         kwargs = {}
         for f in dataclasses.fields(tp):
             if f.name not in v:
+                if f.default is not dataclasses.MISSING or f.default_factory is not dataclasses.MISSING:
+                    continue  # a field added in a later version: older files take its default
                 raise FormatError(f"{where}: missing field {f.name!r}")
             kwargs[f.name] = _dec(hints[f.name], v[f.name], arrays, f"{where}.{f.name}")
         return tp(**kwargs)

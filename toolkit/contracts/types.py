@@ -113,11 +113,13 @@ class Scene:
             "otherprop" for distractors, which get an instance but no TO-Scene bbox row).
         background: table, floor, ...: instance id 0, NYU40 class ids.
         table_top_height: z of the table's top surface, metres.
-        table_top_size: (dx, dy) of the top in metres, centred at x = y = 0.
+        table_top_size: (dx, dy) of the top in metres, centred at x = y = 0 (a round top: its
+            diameter twice).
+        table_top_shape: "rect" or "round" (version 2; version-1 files are "rect").
     """
 
     SCHEMA: ClassVar[str] = "tabletop.scene"
-    VERSION: ClassVar[int] = 1
+    VERSION: ClassVar[int] = 2
 
     scene_id: str
     seed: int
@@ -125,9 +127,11 @@ class Scene:
     background: tuple[SceneElement, ...]
     table_top_height: float
     table_top_size: tuple[float, float]
+    table_top_shape: str = "rect"
 
     def __post_init__(self) -> None:
         owner = f"Scene({self.scene_id!r})"
+        require(self.table_top_shape in ("rect", "round"), f"{owner}.table_top_shape must be rect or round")
         _set(self, "objects", tuple(self.objects))
         _set(self, "background", tuple(self.background))
         ids = [o.instance_id for o in self.objects]
