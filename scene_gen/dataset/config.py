@@ -42,6 +42,12 @@ class SceneConfig:
     # Objects come from a pool of `asset_variants` meshes per class (0: a fresh mesh per object).
     # The pool is fixed by `asset_pool_seed`, not by the run seed, so collision geometry is reused.
     asset_variants: int = field(default=8, metadata=in_range(0, 100_000))
+    # share of objects standing upright; the rest rest in a stable pose drawn by trimesh's probabilities
+    upright_share: float = field(default=0.85, metadata=in_range(0.0, 1.0))
+    # share of stackable objects (books, plates, ...) put on one of their kind, and of fruit/vegetables put
+    # into a bowl, when such a host is on the table (containment needs non-convex collision to end inside)
+    stack_share: float = field(default=0.3, metadata=in_range(0.0, 1.0))
+    containment_share: float = field(default=0.5, metadata=in_range(0.0, 1.0))
     asset_pool_seed: int = 0
 
     def validate(self) -> None:

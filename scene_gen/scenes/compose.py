@@ -8,13 +8,20 @@ import numpy as np
 
 from scene_gen.assets.library import procedural_asset, sample_color
 from scene_gen.assets.pool import pool_asset
-from scene_gen.scenes.layout import PlacementSettings, place_objects
+from scene_gen.scenes.layout import PlacementSettings, cached_stable_rest_poses, place_objects, place_on_hosts
 from scene_gen.scenes.table import make_chairs, make_floor, make_table, sample_table_spec
 
 #: The floor reaches at least this far beyond the top when there are chairs, so it is under them.
 CHAIR_FLOOR_MARGIN = 0.8
 from toolkit.contracts import MeshAsset, Scene
 from toolkit.seeding import make_rng
+from toolkit.taxonomy import class_name
+
+#: Classes that may be stacked on an object of the same class.
+STACKABLE = frozenset({"book", "notebook", "plate", "dishes", "cutting_board", "chessboard"})
+#: Classes that may be dropped into a container, and the containers that take them.
+CONTAINABLE = frozenset({"fruit", "vegetables"})
+CONTAINERS = frozenset({"bowl", "dishes", "saucepan"})
 
 
 @dataclass(frozen=True)
@@ -62,7 +69,38 @@ def compose_scene(scene_id: str, seed: int, cfg) -> ComposedScene:
         assets = [procedural_asset(name, make_rng(seed, "asset", k), tag=f"{scene_id}-{k}") for k, name in enumerate(classes)]
 
     settings = PlacementSettings(min_gap=cfg.min_gap, edge_margin=cfg.edge_margin, max_attempts=cfg.max_placement_attempts)
-    placed, skipped = place_objects(make_rng(seed, "placement"), assets, spec.top_size, spec.height, settings, spec.shape)
+    role_rng = make_rng(seed, "roles")
+    roles = []
+    for name in classes:
+        u = role_rng.uniform()
+        if name in STACKABLE and u < cfg.stack_share:
+            roles.append("stack")
+        elif name in CONTAINABLE and u < cfg.containment_share:
+            roles.append("contain")
+        else:
+            roles.append("table")
+    on_table = [k for k, r in enumerate(roles) if r == "table"]
+    pose_rng = make_rng(seed, "rest-poses")
+    rest = []
+    for k in on_table:
+        if pose_rng.uniform() < cfg.upright_share:
+            rest.append(np.eye(4))
+        else:
+            poses, probs = cached_stable_rest_poses(assets[k])
+            rest.append(poses[int(pose_rng.choice(len(poses), p=probs / probs.sum()))] if len(poses) else np.eye(4))
+    placed, skipped = place_objects(make_rng(seed, "placement"), [assets[k] for k in on_table], spec.top_size, spec.height,
+                                    settings, spec.shape, rest)
+    extra = [k for k, r in enumerate(roles) if r != "table"]
+    if extra:
+        def hosts_for(k: int) -> list:
+            if roles[k] == "stack":
+                return [e for e in placed if e.asset.class_id == assets[k].class_id]
+            return [e for e in placed if class_name(e.asset.class_id) in CONTAINERS]
+
+        added, missed = place_on_hosts(make_rng(seed, "hosts"), [assets[k] for k in extra], [hosts_for(k) for k in extra],
+                                       placed, settings)
+        placed = placed + added
+        skipped = skipped + missed
     scene = Scene(
         scene_id=scene_id,
         seed=seed,

@@ -33,6 +33,23 @@ def yaw_pose(x: float, y: float, z: float, yaw: float) -> np.ndarray:
     return T
 
 
+def stable_rest_poses(asset: MeshAsset) -> tuple[np.ndarray, np.ndarray]:
+    """(poses (n, 4, 4), probabilities (n,)) of the asset's quasi-static resting poses on z = 0 (trimesh),
+    each re-centred so its footprint's box is centred at x = y = 0."""
+    import trimesh
+
+    mesh = trimesh.Trimesh(asset.vertices, asset.faces, process=False)
+    poses, probs = trimesh.poses.compute_stable_poses(mesh, n_samples=1)
+    out = []
+    for T in poses:
+        v = asset.vertices @ T[:3, :3].T + T[:3, 3]
+        lo, hi = v.min(axis=0), v.max(axis=0)
+        T = T.copy()
+        T[:3, 3] -= [(lo[0] + hi[0]) / 2, (lo[1] + hi[1]) / 2, lo[2]]
+        out.append(T)
+    return np.asarray(out).reshape(-1, 4, 4), np.asarray(probs, np.float64)
+
+
 def _bvh(asset: MeshAsset):
     import fcl
 
@@ -56,11 +73,13 @@ def place_objects(
     top_height: float,
     settings: PlacementSettings = PlacementSettings(),
     shape: str = "rect",
+    rest_poses: list[np.ndarray] | None = None,
 ) -> tuple[list[SceneElement], list[str]]:
     """Place `assets` in order; returns (placed elements with instance ids 1.., names of skipped assets).
 
     `shape` is the top's outline: "rect" (top_size = (dx, dy)) or "round" (diameter top_size[0]);
-    every footprint stays `edge_margin` inside it.
+    every footprint stays `edge_margin` inside it. `rest_poses` (one 4x4 per asset, default identity)
+    is the resting pose on the plane z = 0 applied before the random yaw (see `stable_rest_poses`).
 
     A candidate whose xy bounding box, grown by `min_gap`, overlaps no placed object's box is
     accepted at once (its meshes are then at least `min_gap` apart). Otherwise an exact FCL
@@ -75,10 +94,11 @@ def place_objects(
     half = np.asarray(top_size) / 2.0 - settings.edge_margin
     radius = top_size[0] / 2.0 - settings.edge_margin
     bvhs: dict[int, object] = {}
-    for asset in assets:
+    for k, asset in enumerate(assets):
         bvh = bvhs.setdefault(id(asset), _bvh(asset))
         query = fcl.CollisionObject(bvh, fcl.Transform())
-        xy = asset.vertices[:, :2]
+        rest = np.eye(4) if rest_poses is None else rest_poses[k]
+        xy = (asset.vertices @ rest[:3, :3].T + rest[:3, 3])[:, :2]
         pose = None
         for _ in range(settings.max_attempts):
             yaw = rng.uniform(0.0, 2.0 * np.pi)
@@ -91,7 +111,7 @@ def place_objects(
             x, y = rng.uniform(room_lo, room_hi)
             if shape == "round" and np.max(np.linalg.norm(rotated + (x, y), axis=1)) > radius:
                 continue  # the footprint leaves the round top
-            candidate = yaw_pose(x, y, top_height, yaw)
+            candidate = yaw_pose(x, y, top_height, yaw) @ rest
             box = np.array([x + lo_r[0], y + lo_r[1], x + hi_r[0], y + hi_r[1]])
             if boxes:
                 grown = box + np.array([-1, -1, 1, 1]) * settings.min_gap
@@ -119,3 +139,64 @@ def place_objects(
         boxes.append(box)
         placed.append(SceneElement(instance_id=instance_id, asset=asset, T_world_from_object=pose))
     return placed, skipped
+
+
+_REST_POSE_CACHE: dict[tuple[str, int, int], tuple[np.ndarray, np.ndarray]] = {}
+
+
+def cached_stable_rest_poses(asset: MeshAsset) -> tuple[np.ndarray, np.ndarray]:
+    """`stable_rest_poses`, memoised per asset (name, vertex count, content hash) within the process."""
+    key = (asset.name, len(asset.vertices), hash(asset.vertices.tobytes()))
+    if key not in _REST_POSE_CACHE:
+        _REST_POSE_CACHE[key] = stable_rest_poses(asset)
+    return _REST_POSE_CACHE[key]
+
+
+def place_on_hosts(
+    rng: np.random.Generator,
+    assets: list[MeshAsset],
+    hosts: list[list[SceneElement]],
+    placed: list[SceneElement],
+    settings: PlacementSettings = PlacementSettings(),
+    hover: float = 0.004,
+) -> tuple[list[SceneElement], list[str]]:
+    """Put each asset above one of its candidate hosts (stack a book on a book, drop fruit into a bowl).
+
+    The asset is centred over the host (with a little random offset and yaw) `hover` metres above the
+    host's highest point, so physics lets it come down onto or into the host. It is kept when it is
+    at least `min_gap` from every other placed object and no host already carries something.
+    Returns (new elements, with instance ids following `placed`; names of assets that found no host).
+    """
+    import fcl
+
+    everything = list(placed)
+    objects = [fcl.CollisionObject(_bvh(e.asset), _fcl_transform(e.T_world_from_object)) for e in everything]
+    used: set[int] = set()
+    added, skipped = [], []
+    for asset, candidates in zip(assets, hosts, strict=True):
+        free = [h for h in candidates if h.instance_id not in used]
+        if not free:
+            skipped.append(asset.name)
+            continue
+        host = free[int(rng.integers(len(free)))]
+        hv = host.world_vertices()
+        lo, hi = hv.min(axis=0), hv.max(axis=0)
+        centre = (lo + hi) / 2 + np.r_[rng.uniform(-0.15, 0.15, 2) * (hi - lo)[:2], 0.0]
+        pose = yaw_pose(centre[0], centre[1], hi[2] + hover, rng.uniform(0.0, 2.0 * np.pi))
+        query = fcl.CollisionObject(_bvh(asset), _fcl_transform(pose))
+        clear = True
+        for other, element in zip(objects, everything, strict=True):
+            if element.instance_id == host.instance_id:
+                continue
+            if fcl.distance(query, other, fcl.DistanceRequest(), fcl.DistanceResult()) < settings.min_gap:
+                clear = False
+                break
+        if not clear:
+            skipped.append(asset.name)
+            continue
+        element = SceneElement(instance_id=len(everything) + 1, asset=asset, T_world_from_object=pose)
+        used.add(host.instance_id)
+        everything.append(element)
+        objects.append(query)
+        added.append(element)
+    return added, skipped
