@@ -14,6 +14,7 @@ import trimesh
 
 from scene_gen.assets import procedural as P
 from scene_gen.assets import registry as R
+from scene_gen.assets import sizing
 
 # TO-Scene mean (dx, dy, dz) sizes, written out independently of the module.
 PRIORS = {
@@ -170,15 +171,17 @@ def test_no_global_random_state_used():
 
 @pytest.mark.parametrize("name", CLASSES)
 def test_mean_sorted_extents_match_prior(name):
-    ext = np.array([m.extents for m in _samples(name, 50, seed=2)])
+    """Yaw-randomised sorted AABB extents (the dataset-comparable statistic) match the prior."""
+    meshes = _samples(name, 200, seed=2)
+    stat = sizing.yaw_randomised_sorted_extents(meshes, np.random.default_rng(11))
+    prior = sizing.sorted_prior(PRIORS[name])
+    rel = stat / prior - 1.0
+    assert np.all(np.abs(rel) < 0.15), rel
+    # real intra-class variation in every dimension
+    ext = np.array([m.extents for m in meshes])
     sorted_ext = np.column_stack(
         [np.maximum(ext[:, 0], ext[:, 1]), np.minimum(ext[:, 0], ext[:, 1]), ext[:, 2]]
     )
-    dx, dy, dz = PRIORS[name]
-    prior = np.array([max(dx, dy), min(dx, dy), dz])
-    rel = sorted_ext.mean(axis=0) / prior - 1.0
-    assert np.all(np.abs(rel) < 0.15), rel
-    # real intra-class variation in every dimension
     assert np.all(sorted_ext.std(axis=0) / prior > 0.03)
 
 

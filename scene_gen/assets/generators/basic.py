@@ -8,6 +8,7 @@ import numpy as np
 import trimesh
 
 from scene_gen.assets.registry import register_generator
+from scene_gen.assets.sizing import rectangle_sides_for_mean_width
 from scene_gen.assets.shapes import (
     bezier,
     box,
@@ -27,15 +28,15 @@ def generate_book(rng: np.random.Generator, mean_size: tuple[float, float, float
 
     Built as the outer block minus a C-shaped slot so that the page block is
     recessed behind the covers on the head, tail and fore-edge (spine along
-    -x side, long side along y).  Varies: the two horizontal sides (the mean
-    horizontal size is split into a long and a short side with aspect ratio
-    ~N(1.18, 0.05)), thickness (each side scaled by the clipped size factor,
+    -x side, long side along y).  Varies: the two horizontal sides (a long and
+    a short side with aspect ratio ~N(1.38, 0.05) whose yaw-averaged AABB
+    width matches the dataset's mean horizontal size), thickness (each side scaled by the clipped size factor,
     thickness clipped to 15-70 mm), cover board thickness and page recess.
     """
     mean_h = 0.5 * (mean_size[0] + mean_size[1])
-    aspect = float(np.clip(rng.normal(1.18, 0.05), 1.06, 1.35))
-    long0 = 2.0 * mean_h * aspect / (1.0 + aspect)
-    short0 = 2.0 * mean_h / (1.0 + aspect)
+    aspect = float(np.clip(rng.normal(1.38, 0.05), 1.28, 1.5))
+    # sides whose yaw-averaged AABB width (2 (l + w) / pi) is the dataset mean
+    long0, short0 = rectangle_sides_for_mean_width(mean_h, aspect)
     length = long0 * factor(rng)  # along y (spine length)
     width = short0 * factor(rng)  # along x
     if width > length:
@@ -181,7 +182,8 @@ def generate_mug(rng: np.random.Generator, mean_size: tuple[float, float, float]
     """
     mean_h = 0.5 * (mean_size[0] + mean_size[1])
     ratio = float(np.clip(rng.normal(1.21, 0.03), 1.16, 1.3))  # bbox dx / cup diameter
-    diameter = 2.0 * mean_h / (1.0 + ratio) * factor(rng)
+    # 1.03: the handle-less sides of the yaw-randomised box come out small otherwise
+    diameter = 1.03 * 2.0 * mean_h / (1.0 + ratio) * factor(rng)
     height = mean_size[2] * factor(rng)
     r_top = 0.5 * diameter
     r_bot = r_top * uniform(rng, 0.85, 1.0)
@@ -242,11 +244,17 @@ def generate_file_box(rng: np.random.Generator, mean_size: tuple[float, float, f
     Outer box minus an inner box (walls 4-6 mm, base 4-8 mm, open top); with
     probability 0.5 also minus a slanted half-space so that the front (-x)
     wall is lower and the side walls are cut diagonally.  Varies: the three
-    outer dimensions (clipped size factors), wall and base thickness and the
+    outer dimensions (footprint aspect ~N(1.2, 0.1) in [1, 1.5], sides chosen
+    so the yaw-averaged AABB width matches the dataset mean, then clipped
+    size factors), wall and base thickness and the
     slant (front height fraction 0.35-0.65, start of full height 0.3-0.7).
     """
-    dx = mean_size[0] * factor(rng)
-    dy = mean_size[1] * factor(rng)
+    mean_h = 0.5 * (mean_size[0] + mean_size[1])
+    aspect = float(np.clip(rng.normal(1.2, 0.1), 1.0, 1.5))
+    # sides whose yaw-averaged AABB width (2 (l + w) / pi) is the dataset mean
+    long0, short0 = rectangle_sides_for_mean_width(mean_h, aspect)
+    dx = long0 * factor(rng)
+    dy = short0 * factor(rng)
     dz = mean_size[2] * factor(rng)
     wall = uniform(rng, 0.004, 0.006)
     base = uniform(rng, 0.004, 0.008)
