@@ -27,7 +27,8 @@ class SceneConfig:
     """What goes on the table. Lengths in metres."""
 
     num_objects: tuple[int, int] = field(default=(3, 6), metadata=ordered_pair(1, 64))
-    classes: tuple[str, ...] = ("book", "can", "bowl", "mug", "plate", "file_box")
+    # classes to draw objects from, uniformly; empty = every class with a procedural generator (all 52)
+    classes: tuple[str, ...] = ()
     table_size_x: tuple[float, float] = field(default=(0.9, 1.4), metadata=ordered_pair(0.3, 3.0))
     table_size_y: tuple[float, float] = field(default=(0.6, 0.9), metadata=ordered_pair(0.3, 3.0))
     table_height: tuple[float, float] = field(default=(0.68, 0.78), metadata=ordered_pair(0.3, 1.5))
@@ -53,8 +54,6 @@ class SceneConfig:
     def validate(self) -> None:
         if not self.table_styles:
             raise ConfigError("config: scene.table_styles must name at least one style")
-        if not self.classes:
-            raise ConfigError("config: scene.classes must name at least one class")
         from scene_gen.assets.library import procedural_class_names
 
         known = procedural_class_names()

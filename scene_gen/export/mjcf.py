@@ -11,6 +11,7 @@ import os
 from pathlib import Path
 
 import numpy as np
+import trimesh
 
 from scene_gen.export._common import check_output_file, is_object, rigid_properties, safe_class_name
 from toolkit.contracts import Scene, SceneElement
@@ -93,9 +94,13 @@ def build_spec(scene: Scene, assets_dirname: str, cache=None, preset: str = "fas
             inertia = props.inertia
             body.fullinertia = [inertia[0, 0], inertia[1, 1], inertia[2, 2], inertia[0, 1], inertia[0, 2], inertia[1, 2]]
 
-        decomposition = cache.decompose(element.asset.vertices, element.asset.faces, settings)
+        if is_object(element):
+            hulls = cache.decompose(element.asset.vertices, element.asset.faces, settings).hulls
+        else:  # background parts (table top, legs, floor, chair parts) are convex: their hull is exact
+            hull = trimesh.Trimesh(element.asset.vertices, element.asset.faces, process=False).convex_hull
+            hulls = ((np.asarray(hull.vertices), np.asarray(hull.faces)),)
         k = 0
-        for hv, hf in decomposition.hulls:
+        for hv, hf in hulls:
             if len(hv) < 4 or _hull_volume(hv, hf) < MIN_HULL_VOLUME:
                 continue
             mesh_name = f"{name}:hull{k:02d}"

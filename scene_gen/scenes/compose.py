@@ -6,7 +6,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from scene_gen.assets.library import procedural_asset, sample_color
+from scene_gen.assets.library import procedural_asset, procedural_class_names, sample_color
 from scene_gen.assets.pool import pool_asset
 from scene_gen.scenes.layout import PlacementSettings, cached_stable_rest_poses, place_objects, place_on_hosts
 from scene_gen.scenes.table import make_chairs, make_floor, make_table, sample_table_spec
@@ -49,7 +49,7 @@ def compose_scene(scene_id: str, seed: int, cfg) -> ComposedScene:
     """Compose the scene for `seed` under a `SceneConfig` `cfg` (same seed -> same scene, bit for bit)."""
     table_rng = make_rng(seed, "table")
     spec = sample_table_spec(table_rng, cfg.table_size_x, cfg.table_size_y, cfg.table_height, cfg.table_styles)
-    background = [make_table(table_rng, spec)]
+    background = make_table(table_rng, spec)
     chairs = make_chairs(make_rng(seed, "chairs"), spec, int(make_rng(seed, "chair-count").integers(cfg.chairs[0], cfg.chairs[1] + 1)))
     background += chairs
     if cfg.floor:
@@ -58,7 +58,8 @@ def compose_scene(scene_id: str, seed: int, cfg) -> ComposedScene:
 
     pick_rng = make_rng(seed, "objects")
     count = int(pick_rng.integers(cfg.num_objects[0], cfg.num_objects[1] + 1))
-    classes = [cfg.classes[int(i)] for i in pick_rng.integers(len(cfg.classes), size=count)]
+    names = cfg.classes or procedural_class_names()
+    classes = [names[int(i)] for i in pick_rng.integers(len(names), size=count)]
     if cfg.asset_variants > 0:
         variants = pick_rng.integers(cfg.asset_variants, size=count)
         assets = [pool_asset(cfg.asset_pool_seed, name, int(v)) for name, v in zip(classes, variants, strict=True)]

@@ -77,7 +77,16 @@ def _cylinder(radius: float, height: float, z0: float, sections: int = 48) -> tr
 
 
 def table_mesh(spec: TableSpec) -> trimesh.Trimesh:
-    """One watertight solid (top and supports unioned), feet at z = 0, centred at x = y = 0."""
+    """The table as one watertight solid (its parts unioned), feet at z = 0, centred at x = y = 0."""
+    return trimesh.boolean.union(table_parts(spec), engine="manifold")
+
+
+def table_parts(spec: TableSpec) -> list[trimesh.Trimesh]:
+    """The table's convex parts (top, legs or pedestal, drawer unit and fronts), feet at z = 0.
+
+    Scenes keep the parts as separate background elements: each is convex, so its convex hull is
+    its exact collision geometry for physics.
+    """
     sx, sy = spec.top_size
     t = spec.top_thickness
     leg_h = spec.height - t
@@ -87,7 +96,7 @@ def table_mesh(spec: TableSpec) -> trimesh.Trimesh:
             _cylinder(spec.leg_width / 2, leg_h + 1e-3, 0.0, sections=24),
             _cylinder(min(0.3 * sx, 0.3), 0.03, 0.0),
         ]
-        return trimesh.boolean.union(parts, engine="manifold")
+        return parts
     top = _box((sx, sy, t), (0, 0, spec.height - t / 2))
     ox = sx / 2 - spec.leg_inset - spec.leg_width / 2
     oy = sy / 2 - spec.leg_inset - spec.leg_width / 2
@@ -103,13 +112,13 @@ def table_mesh(spec: TableSpec) -> trimesh.Trimesh:
             zc = 0.04 + front_h * (k + 0.5)
             fronts.append(_box((unit_w - 0.03, 0.01, front_h - 0.015), (cx, -unit_d / 2, zc)))
         legs = [_box((spec.leg_width, spec.leg_width, leg_h + 1e-3), (-spec.drawer_side * ox, y, leg_h / 2)) for y in (-oy, oy)]
-        return trimesh.boolean.union([top, unit, *fronts, *legs], engine="manifold")
-    legs = [_box((spec.leg_width, spec.leg_width, leg_h + 1e-3), (x, y, leg_h / 2)) for x in (-ox, ox) for y in (-oy, oy)]
-    return trimesh.boolean.union([top, *legs], engine="manifold")
+        return [top, unit, *fronts, *legs]
+    legs = [_box((spec.leg_width, spec.leg_width, leg_h), (x, y, leg_h / 2)) for x in (-ox, ox) for y in (-oy, oy)]
+    return [top, *legs]
 
 
-def chair_mesh(rng: np.random.Generator) -> trimesh.Trimesh:
-    """A chair facing -y: seat, four legs and a backrest on the +y side; feet at z = 0, centred."""
+def chair_parts(rng: np.random.Generator) -> list[trimesh.Trimesh]:
+    """A chair facing -y as convex parts: seat, four legs, a backrest on the +y side; feet at z = 0."""
     w = float(rng.uniform(0.40, 0.48))
     d = float(rng.uniform(0.40, 0.48))
     seat_h = float(rng.uniform(0.42, 0.47))
@@ -120,8 +129,8 @@ def chair_mesh(rng: np.random.Generator) -> trimesh.Trimesh:
     for x in (-1, 1):
         for y in (-1, 1):
             parts.append(_box((leg, leg, seat_h - seat_t + 1e-3), (x * (w - leg) / 2, y * (d - leg) / 2, (seat_h - seat_t) / 2)))
-    parts.append(_box((w, 0.025, back_h + 1e-3), (0, (d - 0.025) / 2, seat_h + back_h / 2)))
-    return trimesh.boolean.union(parts, engine="manifold")
+    parts.append(_box((w, 0.025, back_h), (0, (d - 0.025) / 2, seat_h + back_h / 2)))
+    return parts
 
 
 def _colored_asset(name: str, class_id: int, mesh: trimesh.Trimesh, rgb: np.ndarray, source: str) -> MeshAsset:
@@ -130,10 +139,24 @@ def _colored_asset(name: str, class_id: int, mesh: trimesh.Trimesh, rgb: np.ndar
                      vertex_colors=colors, source=source)
 
 
-def make_table(rng: np.random.Generator, spec: TableSpec) -> SceneElement:
+def _part_elements(name: str, class_id: int, parts: list[trimesh.Trimesh], rgb: np.ndarray, T: np.ndarray) -> list[SceneElement]:
+    """One background element per convex part; each part's mesh is re-centred into its own canonical frame."""
+    out = []
+    for k, part in enumerate(parts):
+        lo, hi = part.bounds
+        shift = np.array([(lo[0] + hi[0]) / 2, (lo[1] + hi[1]) / 2, lo[2]])
+        local = part.copy()
+        local.apply_translation(-shift)
+        pose = T @ trimesh.transformations.translation_matrix(shift)
+        asset = _colored_asset(f"{name}/part{k}", class_id, local, rgb, f"procedural:{name.split('/', 1)[1]}")
+        out.append(SceneElement(instance_id=0, asset=asset, T_world_from_object=pose))
+    return out
+
+
+def make_table(rng: np.random.Generator, spec: TableSpec) -> list[SceneElement]:
+    """The table as background elements, one per convex part (top first)."""
     rgb = TABLE_COLORS[rng.integers(len(TABLE_COLORS))]
-    asset = _colored_asset(f"procedural/table/{spec.style}", TABLE_ID, table_mesh(spec), rgb, f"procedural:table:{spec.style}")
-    return SceneElement(instance_id=0, asset=asset, T_world_from_object=np.eye(4))
+    return _part_elements(f"procedural/table/{spec.style}", TABLE_ID, table_parts(spec), rgb, np.eye(4))
 
 
 def make_chairs(rng: np.random.Generator, spec: TableSpec, count: int) -> list[SceneElement]:
@@ -141,8 +164,8 @@ def make_chairs(rng: np.random.Generator, spec: TableSpec, count: int) -> list[S
     chairs = []
     sides = rng.permutation(4 if spec.shape == "round" else 2)
     for k in range(min(count, len(sides))):
-        mesh = chair_mesh(rng)
-        half_d = mesh.extents[1] / 2
+        parts = chair_parts(rng)
+        half_d = trimesh.util.concatenate(parts).extents[1] / 2
         gap = float(rng.uniform(0.03, 0.25))
         if spec.shape == "round":
             angle = sides[k] * np.pi / 2 + rng.uniform(-0.4, 0.4)
@@ -158,8 +181,7 @@ def make_chairs(rng: np.random.Generator, spec: TableSpec, count: int) -> list[S
         T = trimesh.transformations.rotation_matrix(yaw, [0, 0, 1])
         T[:2, 3] = pos
         rgb = CHAIR_COLORS[rng.integers(len(CHAIR_COLORS))]
-        asset = _colored_asset(f"procedural/chair/{k}", CHAIR_ID, mesh, rgb, "procedural:chair")
-        chairs.append(SceneElement(instance_id=0, asset=asset, T_world_from_object=T))
+        chairs += _part_elements(f"procedural/chair{k}", CHAIR_ID, parts, rgb, T)
     return chairs
 
 

@@ -18,17 +18,19 @@ from toolkit.taxonomy import class_name
 
 
 @pytest.fixture(scope="module")
-def scene() -> Scene:
-    from scene_gen.dataset.config import resolve_generate_config
-    from scene_gen.scenes.compose import compose_scene
-
-    cfg = resolve_generate_config()
-    return compose_scene("id0", 123, cfg.scene).scene
+def coacd_cache(tmp_path_factory) -> Path:
+    return tmp_path_factory.mktemp("coacd")
 
 
 @pytest.fixture(scope="module")
-def coacd_cache(tmp_path_factory) -> Path:
-    return tmp_path_factory.mktemp("coacd")
+def scene(coacd_cache) -> Scene:
+    """A composed scene settled in MuJoCo with the same CoACD hulls the MJCF export uses."""
+    from scene_gen.assets.collision import DecompositionCache
+    from scene_gen.dataset.config import resolve_generate_config
+    from scene_gen.scenes.build import build_scene
+
+    cfg = resolve_generate_config("vanilla", None, ("physics.collision=fast",))
+    return build_scene("id0", 123, cfg, cache=DecompositionCache(coacd_cache)).scene
 
 
 @pytest.fixture(scope="module")
