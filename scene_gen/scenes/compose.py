@@ -10,12 +10,12 @@ from scene_gen.assets.library import procedural_asset, procedural_class_names, s
 from scene_gen.assets.pool import pool_asset
 from scene_gen.scenes.layout import PlacementSettings, cached_stable_rest_poses, place_objects, place_on_hosts
 from scene_gen.scenes.table import make_chairs, make_floor, make_table, sample_table_spec
-
-#: The floor reaches at least this far beyond the top when there are chairs, so it is under them.
-CHAIR_FLOOR_MARGIN = 0.8
 from toolkit.contracts import MeshAsset, Scene
 from toolkit.seeding import make_rng
 from toolkit.taxonomy import class_name
+
+#: The floor reaches at least this far beyond the top when there are chairs, so it is under them.
+CHAIR_FLOOR_MARGIN = 0.8
 
 #: Classes that may be stacked on an object of the same class.
 STACKABLE = frozenset({"book", "notebook", "plate", "dishes", "cutting_board", "chessboard"})

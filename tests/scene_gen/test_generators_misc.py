@@ -51,7 +51,7 @@ SORTED_TOL = {
 REALISTIC_HEIGHT = {"comb": (0.0029, 0.0062), "pencil": (0.0068, 0.0112)}
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def _samples(name: str, n: int = 200, seed: int = 0) -> tuple[trimesh.Trimesh, ...]:
     rng = np.random.default_rng(seed)
     return tuple(P.generate_mesh(name, rng, PRIORS[name]) for _ in range(n))

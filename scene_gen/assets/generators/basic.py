@@ -8,7 +8,6 @@ import numpy as np
 import trimesh
 
 from scene_gen.assets.registry import register_generator
-from scene_gen.assets.sizing import rectangle_sides_for_mean_width
 from scene_gen.assets.shapes import (
     bezier,
     box,
@@ -20,6 +19,7 @@ from scene_gen.assets.shapes import (
     stadium_tube,
     uniform,
 )
+from scene_gen.assets.sizing import rectangle_sides_for_mean_width
 
 
 @register_generator("book")

@@ -25,7 +25,6 @@ from scene_gen.assets.registry import register_generator
 from scene_gen.assets.shapes import bezier, box, clean, factor, finalize, revolve, shell_profile, uniform
 from scene_gen.assets.sizing import mean_yaw_width, rectangle_sides_for_mean_width
 
-
 # --------------------------------------------------------------------------
 # helpers (general; kept here so shapes.py stays untouched)
 # --------------------------------------------------------------------------
@@ -514,7 +513,7 @@ def generate_chessboard(rng: np.random.Generator, mean_size: tuple[float, float,
         hk = height - tb
         kinds = ["king"] + [str(rng.choice(["pawn", "pawn", "rook", "queen"])) for _ in range(n - 1)]
         rel = {"king": 1.0, "queen": 0.9, "rook": 0.6, "pawn": 0.5}
-        for cell, kind in zip(cells, kinds):
+        for cell, kind in zip(cells, kinds, strict=True):
             i, j = divmod(int(cell), 8)
             cx = -half + border + (i + 0.5) * sq + uniform(rng, -0.05, 0.05) * sq
             cy = -half + border + (j + 0.5) * sq + uniform(rng, -0.05, 0.05) * sq
@@ -1275,7 +1274,7 @@ def generate_plant(rng: np.random.Generator, mean_size: tuple[float, float, floa
             parts.append(leaf(np.array((0.0, 0.0, z_soil - 0.003)) + 0.2 * r_soil * u, dvec, ll, ll * uniform(rng, 0.25, 0.4)))
     else:
         nl = int(rng.integers(6, 11))
-        for i in range(nl):
+        for _ in range(nl):
             az = uniform(rng, 0.0, 2 * np.pi)
             u = np.array((math.cos(az), math.sin(az), 0.0))
             tilt = uniform(rng, 0.15, 0.5)
