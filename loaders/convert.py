@@ -21,6 +21,7 @@ recorded there and restored.
 from __future__ import annotations
 
 import os
+import re
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
@@ -66,9 +67,17 @@ def _is_meta(name: str) -> bool:
 
 
 def _entries(root: Path) -> Iterator[tuple[str, Path]]:
-    """(format, path) of every scene entry below `root` (meta_data and temporaries excluded)."""
+    """(format, path) of every scene entry below `root` (meta_data and temporaries excluded).
+
+    A root laid out as a TO-Scene dataset (it has `TO-<variant>` folders) is searched only inside
+    those, so side folders (this toolkit's `sidecar/`, a user's notes) are left alone.
+    """
+    variant_dirs = {d.name for d in root.iterdir() if d.is_dir() and re.match(r"(?i)^to[-_]", d.name)}
     for dirpath, dirnames, filenames in os.walk(root):
         here = Path(dirpath)
+        if here == root and variant_dirs:
+            dirnames[:] = sorted(d for d in dirnames if d in variant_dirs)
+            continue  # files directly in a dataset root are not scenes
         dirnames[:] = sorted(d for d in dirnames if not (here == root and _is_meta(d)))
         keep = []
         for d in dirnames:

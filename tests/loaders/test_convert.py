@@ -169,3 +169,21 @@ def test_conversion_does_not_import_torch(tmp_path):
 def test_npz_bytes_helper_round_trip_reference():
     a = scene_arrays(n=10)
     assert npz_bytes(a) == npz_bytes(dict(a))
+
+
+def test_dataset_root_side_folders_are_not_scenes(tmp_path):
+    """A generated dataset has sidecar/ (scene contracts, GLBs) beside TO-vanilla/: convert must skip it."""
+    from loaders.convert import convert_dataset
+    from toolkit.io import write_npz_atomic
+
+    root = tmp_path / "ds"
+    xyz = np.zeros((4, 3), np.float32)
+    arrays = {"xyz": xyz, "color": np.zeros((4, 3), np.uint8), "semantic_label": np.array([7, 7, 57, 57], np.int32),
+              "instance_label": np.array([0, 0, 1, 1], np.int32), "bbox": np.array([[0, 0, 0, 0, 0, 0, 57]], np.float32)}
+    (root / "TO-vanilla" / "train").mkdir(parents=True)
+    write_npz_atomic(root / "TO-vanilla" / "train" / "id0.npz", arrays)
+    (root / "sidecar" / "TO-vanilla" / "id0").mkdir(parents=True)
+    write_npz_atomic(root / "sidecar" / "TO-vanilla" / "id0" / "scene.npz", {"__meta__": np.zeros(3, np.uint8)})
+    result = convert_dataset(root, tmp_path / "pc", to="pointcept", progress=False)
+    assert result.scenes == 1
+    assert (tmp_path / "pc" / "TO-vanilla" / "train" / "id0").is_dir() and not (tmp_path / "pc" / "sidecar").exists()
