@@ -91,6 +91,10 @@ class SettleReport:
         return out
 
 
+#: An object whose centre is this far below the table top has fallen off (for the rest check).
+FALLEN_DEPTH = 0.05
+
+
 def _convex_hull(asset: MeshAsset) -> tuple[np.ndarray, np.ndarray]:
     hull = trimesh.Trimesh(asset.vertices, asset.faces, process=False).convex_hull
     return np.asarray(hull.vertices), np.asarray(hull.faces, np.int32)
@@ -204,7 +208,9 @@ def settle(scene: Scene, settings: SettleSettings = SettleSettings(), cache: Dec
         ang = np.linalg.norm(np.stack([qvel[d + 3:d + 6] for d in dof]), axis=1)
         if not np.all(np.isfinite(lin)):
             break
-        if lin.max() < settings.rest_speed and ang.max() < settings.rest_spin:
+        # objects whose centre is well below the top have fallen off: they are removed, so they may roll on
+        on_table = data.xpos[body_ids, 2] > scene.table_top_height - FALLEN_DEPTH
+        if not np.any(on_table) or (lin[on_table].max() < settings.rest_speed and ang[on_table].max() < settings.rest_spin):
             rest_steps += check_every
             if rest_steps >= rest_needed:
                 at_rest = True

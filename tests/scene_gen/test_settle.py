@@ -116,3 +116,42 @@ def test_crowd_scenes_settle_on_the_first_try():
         assert built.settle.max_penetration <= 0.002 and built.settle.max_speed < 1e-3
     print(f"first try {first}/100; objects per scene min {min(counts)} median {int(np.median(counts))} max {max(counts)}")
     assert first >= 95
+
+
+def test_same_seed_same_settled_scene_bit_for_bit(tmp_path, small_cfg):
+    from toolkit.contracts import save
+
+    a = save(build_scene("id1", 42, small_cfg).scene, tmp_path / "a.npz").read_bytes()
+    b = save(build_scene("id1", 42, small_cfg).scene, tmp_path / "b.npz").read_bytes()
+    c = save(build_scene("id1", 43, small_cfg).scene, tmp_path / "c.npz").read_bytes()
+    assert a == b and a != c
+
+
+def test_scenes_command_writes_descriptions_and_refuses_unknown_presets(tmp_path):
+    import json
+    import subprocess
+    import sys
+
+    out = tmp_path / "scenes"
+    cmd = [sys.executable, "-m", "toolkit", "scenes", "--out", str(out), "--num-scenes", "2", "--preset", "crowd",
+           "physics.collision=convex"]
+    res = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
+    assert res.returncode == 0, res.stderr
+    assert "scenes: 2 of 2" in res.stdout and "objects per scene" in res.stdout
+    record = json.loads((out / "id0.json").read_text())
+    assert len(record["objects"]) >= 5 and record["max_penetration_m"] <= 0.002
+    bad = subprocess.run(cmd[:-3] + ["--preset", "buffet"], capture_output=True, text=True, timeout=120)
+    assert bad.returncode == 2 and "unknown preset 'buffet'" in bad.stderr
+
+
+def test_more_objects_than_fit_are_skipped_and_logged_in_bounded_time(small_cfg):
+    import time
+
+    data = config_to_dict(small_cfg)
+    data["scene"].update(num_objects=[60, 60], table_size_x=[0.5, 0.5], table_size_y=[0.4, 0.4], table_styles=["four_legs"])
+    cfg = config_from_dict(type(small_cfg), data)
+    t0 = time.perf_counter()
+    composed = compose_scene("id0", 1, cfg.scene)
+    assert time.perf_counter() - t0 < 60
+    assert len(composed.scene.objects) + len(composed.skipped) == 60
+    assert len(composed.skipped) > 30 and len(composed.scene.objects) >= 1
