@@ -71,7 +71,7 @@ class PhysicsConfig:
     settle: bool = True
     collision: Literal["auto", "convex", "fast", "default", "fine"] = "auto"
     timestep: float = field(default=0.002, metadata=in_range(1e-4, 0.01))
-    max_time: float = field(default=3.0, metadata=in_range(0.01, 60.0))
+    max_time: float = field(default=5.0, metadata=in_range(0.01, 60.0))
     max_penetration: float = field(default=0.002, metadata=positive())
     max_speed: float = field(default=0.001, metadata=positive())
     retries: int = field(default=3, metadata=in_range(0, 100))

@@ -30,8 +30,8 @@ from toolkit.taxonomy import FLOOR_ID, class_name
 class SettleSettings:
     """Attributes:
     timestep: physics step (s).  max_time: simulated-time cap (s).  rest_speed: an object is at rest
-    below this linear speed (m/s) and `rest_spin` angular speed (rad/s).  rest_time: how long all
-    objects must stay at rest (s).  collision: "auto" (one convex hull when the mesh is nearly convex,
+    below this linear speed (m/s) and `rest_spin` angular speed (rad/s), both averaged over a window
+    of `rest_time` seconds.  collision: "auto" (one convex hull when the mesh is nearly convex,
     CoACD otherwise), "convex", or a CoACD preset name ("fast", "default", "fine").
     convex_ratio: "auto" uses one hull when volume / hull volume is at least this.
     solref_timeconst: contact stiffness time constant (s); smaller = stiffer, less penetration.
@@ -39,10 +39,10 @@ class SettleSettings:
     """
 
     timestep: float = 0.002
-    max_time: float = 3.0
+    max_time: float = 5.0
     rest_speed: float = 1e-3
     rest_spin: float = 0.02
-    rest_time: float = 0.1
+    rest_time: float = 0.2
     collision: str = "auto"
     convex_ratio: float = 0.9
     solref_timeconst: float = 0.004
@@ -59,7 +59,8 @@ class SettleReport:
         at_rest: whether every object came to rest before max_time.
         sim_time: simulated seconds.  wall_time: seconds it took.  steps: physics steps.
         max_penetration: deepest contact penetration at the end (m, >= 0).
-        max_speed: highest object speed at the end (m/s).
+        max_speed: highest object speed at the end (m/s): centre-of-mass displacement over the last
+            `rest_time` window divided by its length.
         unsupported: asset names of objects touching nothing at the end.
         finite: no NaN/inf anywhere in the final state.
     """
@@ -90,6 +91,11 @@ class SettleReport:
             out.append(f"unsupported objects: {', '.join(self.unsupported)}")
         return out
 
+
+#: Torsional and rolling friction coefficients (m) of object contacts (condim 6). Without rolling
+#: friction a round pencil or a fruit lying on the table rolls for ever on an ideal plane.
+TORSIONAL = 0.005
+ROLLING = 0.001
 
 #: An object whose centre is this far below the table top has fallen off (for the rest check).
 FALLEN_DEPTH = 0.05
@@ -175,8 +181,8 @@ def build_spec(scene: Scene, settings: SettleSettings, cache: DecompositionCache
         for h, (verts, faces) in enumerate(collision_hulls(obj.asset, settings, cache)):
             mesh_name = f"{name}_hull{h}"
             spec.add_mesh(name=mesh_name, uservert=verts.reshape(-1).tolist(), userface=np.asarray(faces).reshape(-1).tolist())
-            body.add_geom(type=mujoco.mjtGeom.mjGEOM_MESH, meshname=mesh_name, friction=[friction, 0.005, 0.0001],
-                          solref=solref, mass=0, density=0, condim=4)
+            body.add_geom(type=mujoco.mjtGeom.mjGEOM_MESH, meshname=mesh_name, friction=[friction, TORSIONAL, ROLLING],
+                          solref=solref, mass=0, density=0, condim=6)
         names.append(name)
     return spec, names
 
@@ -190,33 +196,39 @@ def settle(scene: Scene, settings: SettleSettings = SettleSettings(), cache: Dec
     model = spec.compile()
     data = mujoco.MjData(model)
     body_ids = [model.body(n).id for n in names]
-    dof = np.array([model.jnt_dofadr[model.body_jntadr[b]] for b in body_ids], np.int64)
     max_steps = int(np.ceil(settings.max_time / settings.timestep))
-    rest_needed = max(1, int(np.ceil(settings.rest_time / settings.timestep)))
     check_every = 5
-    rest_steps = 0
+    window = max(1, int(np.ceil(settings.rest_time / (settings.timestep * check_every))))  # checks per window
+    history: list[tuple[np.ndarray, np.ndarray]] = []  # (centre of mass (n, 3), orientation (n, 4)) per check
     at_rest = False
     steps = 0
+    window_speed = np.zeros(len(body_ids))
     while steps < max_steps:
         mujoco.mj_step(model, data, nstep=check_every)
         steps += check_every
         if not body_ids:
             at_rest = True
             break
-        qvel = data.qvel
-        lin = np.linalg.norm(np.stack([qvel[d:d + 3] for d in dof]), axis=1)
-        ang = np.linalg.norm(np.stack([qvel[d + 3:d + 6] for d in dof]), axis=1)
-        if not np.all(np.isfinite(lin)):
+        com = data.xipos[body_ids].copy()
+        quat = data.xquat[body_ids].copy()
+        if not np.all(np.isfinite(com)):
             break
+        history.append((com, quat))
+        if len(history) <= window:
+            continue
+        old_com, old_quat = history[-1 - window]
+        del history[: -window - 1]
+        seconds = window * check_every * settings.timestep
+        # Speeds are averaged over the window: resting contacts chatter (velocities flicker at a few mm/s
+        # while nothing moves), so instantaneous velocities would call a still scene moving.
+        window_speed = np.linalg.norm(com - old_com, axis=1) / seconds
+        window_spin = 2.0 * np.arccos(np.clip(np.abs(np.sum(quat * old_quat, axis=1)), 0.0, 1.0)) / seconds
         # objects whose centre is well below the top have fallen off: they are removed, so they may roll on
         on_table = data.xpos[body_ids, 2] > scene.table_top_height - FALLEN_DEPTH
-        if not np.any(on_table) or (lin[on_table].max() < settings.rest_speed and ang[on_table].max() < settings.rest_spin):
-            rest_steps += check_every
-            if rest_steps >= rest_needed:
-                at_rest = True
-                break
-        else:
-            rest_steps = 0
+        if not np.any(on_table) or (window_speed[on_table].max() < settings.rest_speed
+                                    and window_spin[on_table].max() < settings.rest_spin):
+            at_rest = True
+            break
     mujoco.mj_forward(model, data)
     finite = bool(np.all(np.isfinite(data.qpos)) and np.all(np.isfinite(data.qvel)))
 
@@ -229,7 +241,7 @@ def settle(scene: Scene, settings: SettleSettings = SettleSettings(), cache: Dec
         b1, b2 = model.geom_bodyid[c.geom1], model.geom_bodyid[c.geom2]
         supported_bodies.update((int(b1), int(b2)))
     unsupported = []
-    for obj, b, d in zip(scene.objects, body_ids, dof, strict=True):
+    for obj, b, v in zip(scene.objects, body_ids, window_speed, strict=True):
         T = _pose_from(data.xpos[b].copy(), data.xquat[b].copy())
         lowest = float((obj.asset.vertices @ T[:3, :3].T + T[:3, 3])[:, 2].min())
         if not finite or lowest < scene.table_top_height - settings.fell_margin:
@@ -237,7 +249,7 @@ def settle(scene: Scene, settings: SettleSettings = SettleSettings(), cache: Dec
             continue
         if b not in supported_bodies:
             unsupported.append(obj.asset.name)
-        speeds.append(float(np.linalg.norm(data.qvel[d:d + 3])))
+        speeds.append(float(v))
         kept.append(replace(obj, T_world_from_object=_orthonormal(T)))
     settled = replace(scene, objects=tuple(kept))
     return SettleReport(
