@@ -35,6 +35,8 @@ class SceneConfig:
     table_styles: tuple[Literal["four_legs", "round", "desk"], ...] = ("four_legs", "round", "desk")
     # chairs (NYU40 5, background) around the table, like the surroundings of a TO-Vanilla crop
     chairs: tuple[int, int] = field(default=(0, 2), metadata=ordered_pair(0, 4))
+    # chance of a wall (NYU40 1) behind one long side; off by default because orbit cameras may land behind it
+    wall_probability: float = field(default=0.0, metadata=in_range(0.0, 1.0))
     min_gap: float = field(default=0.01, metadata=in_range(0.0, 0.5))
     edge_margin: float = field(default=0.03, metadata=in_range(0.0, 0.5))
     max_placement_attempts: int = field(default=200, metadata=in_range(1, 100_000))

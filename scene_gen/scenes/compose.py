@@ -9,7 +9,7 @@ import numpy as np
 from scene_gen.assets.library import procedural_asset, procedural_class_names, sample_color
 from scene_gen.assets.pool import pool_asset
 from scene_gen.scenes.layout import PlacementSettings, cached_stable_rest_poses, place_objects, place_on_hosts
-from scene_gen.scenes.table import make_chairs, make_floor, make_table, sample_table_spec
+from scene_gen.scenes.table import make_chairs, make_floor, make_table, make_wall, sample_table_spec
 from toolkit.contracts import MeshAsset, Scene
 from toolkit.seeding import make_rng
 from toolkit.taxonomy import class_name
@@ -52,6 +52,9 @@ def compose_scene(scene_id: str, seed: int, cfg) -> ComposedScene:
     background = make_table(table_rng, spec)
     chairs = make_chairs(make_rng(seed, "chairs"), spec, int(make_rng(seed, "chair-count").integers(cfg.chairs[0], cfg.chairs[1] + 1)))
     background += chairs
+    wall_rng = make_rng(seed, "wall")
+    if wall_rng.uniform() < cfg.wall_probability:
+        background.append(make_wall(wall_rng, spec))
     if cfg.floor:
         margin = max(cfg.floor_margin, CHAIR_FLOOR_MARGIN) if chairs else cfg.floor_margin
         background.insert(0, make_floor(table_rng, spec, margin))

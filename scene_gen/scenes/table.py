@@ -8,11 +8,12 @@ import numpy as np
 import trimesh
 
 from toolkit.contracts import MeshAsset, SceneElement
-from toolkit.taxonomy import CHAIR_ID, FLOOR_ID, TABLE_ID
+from toolkit.taxonomy import CHAIR_ID, FLOOR_ID, TABLE_ID, WALL_ID
 
 # Surface colours (RGB 0-255): table tops from light to dark wood and painted white/grey, floors.
 TABLE_COLORS = np.array([[196, 160, 118], [160, 112, 70], [112, 74, 46], [226, 222, 212], [128, 128, 132]])
 CHAIR_COLORS = np.array([[60, 60, 64], [140, 96, 60], [30, 70, 130], [200, 200, 196]])
+WALL_COLORS = np.array([[235, 232, 224], [210, 214, 220], [196, 180, 160], [170, 190, 176]])
 FLOOR_COLORS = np.array([[150, 140, 128], [90, 92, 98], [176, 150, 110], [120, 100, 80]])
 
 
@@ -183,6 +184,20 @@ def make_chairs(rng: np.random.Generator, spec: TableSpec, count: int) -> list[S
         rgb = CHAIR_COLORS[rng.integers(len(CHAIR_COLORS))]
         chairs += _part_elements(f"procedural/chair{k}", CHAIR_ID, parts, rgb, T)
     return chairs
+
+
+def make_wall(rng: np.random.Generator, spec: TableSpec) -> SceneElement:
+    """A wall (NYU40 1) behind one long side of the table, 0.15-0.6 m from its edge, 1.0-1.6 m high."""
+    side = 1 if rng.uniform() < 0.5 else -1
+    gap = float(rng.uniform(0.15, 0.6))
+    height = float(rng.uniform(1.0, 1.6))
+    width = spec.top_size[0] + float(rng.uniform(0.6, 1.6))
+    thickness = 0.1
+    mesh = _box((width, thickness, height), (0, 0, height / 2))
+    y = side * (spec.top_size[1] / 2 + gap + thickness / 2)
+    rgb = WALL_COLORS[rng.integers(len(WALL_COLORS))]
+    asset = _colored_asset("procedural/wall", WALL_ID, mesh, rgb, "procedural:wall")
+    return SceneElement(instance_id=0, asset=asset, T_world_from_object=trimesh.transformations.translation_matrix((0, y, 0)))
 
 
 def make_floor(rng: np.random.Generator, spec: TableSpec, margin: float, thickness: float = 0.02) -> SceneElement:
