@@ -2,7 +2,8 @@
 
     python benchmarks/bench_pipeline.py [--scenes 3] [KEY=VALUE ...]
 
-Prints, per stage, the median over scenes: compose (table + objects + placement), render
+Prints, per stage, the median over scenes: compose (table + objects + placement), settle (MuJoCo,
+including CoACD for pool meshes not yet in the cache: run twice for warm figures), render
 (ms per view and rays/s), fuse (ms per integrated frame, extraction), label (us per point), write.
 """
 
@@ -19,7 +20,7 @@ from scene_gen.dataset.config import resolve_generate_config
 from scene_gen.dataset.runner import DatasetPaths, intrinsics_of, scene_jobs, tsdf_settings_of, write_scene
 from scene_gen.fusion.labelling import label_exact
 from scene_gen.fusion.tsdf import TsdfFuser
-from scene_gen.scenes.compose import compose_scene
+from scene_gen.scenes.build import build_scene
 from scene_gen.sensor.raycast import RaycastRenderer
 from scene_gen.sensor.trajectory import OrbitScan
 from toolkit.seeding import make_rng
@@ -35,15 +36,16 @@ def main() -> None:
     s = cfg.sensor
     print(f"{os.cpu_count()} CPUs; {s.width}x{s.height}, {s.num_views} views, voxel {cfg.fusion.voxel_size * 1e3:.1f} mm")
     rows: dict[str, list[float]] = {k: [] for k in (
-        "compose_s", "render_ms_per_view", "rays_per_s", "integrate_ms_per_frame", "extract_ms",
+        "compose_s", "settle_s", "render_ms_per_view", "rays_per_s", "integrate_ms_per_frame", "extract_ms",
         "label_us_per_point", "points", "triangles", "write_s", "total_s")}
     with tempfile.TemporaryDirectory() as tmp:
         paths = DatasetPaths(Path(tmp), cfg.output.variant)
         for job in scene_jobs(args.scenes, args.seed, cfg):
             t_all = time.perf_counter()
-            t = time.perf_counter()
-            scene = compose_scene(job.scene_id, job.seed, cfg.scene).scene
-            rows["compose_s"].append(time.perf_counter() - t)
+            built = build_scene(job.scene_id, job.seed, cfg)
+            scene = built.scene
+            rows["compose_s"].append(built.seconds["compose"])
+            rows["settle_s"].append(built.seconds["settle"])
             scan = OrbitScan(s.num_views, s.distance, s.elevation_deg, s.target_spread)
             cameras = scan.cameras(make_rng(job.seed, "cameras"), intrinsics_of(cfg), scene.table_top_height, scene.table_top_size)
             renderer = RaycastRenderer(scene)

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 import trimesh
 
-from scene_gen.assets.collision import PRESETS, DecompositionCache
+from scene_gen.assets.collision import PRESETS, DecompositionCache, mesh_digest
 from scene_gen.assets.importing import ImportSettings, import_mesh
 from scene_gen.assets.physics import physical_properties
 from scene_gen.assets.user_library import import_library
@@ -174,3 +174,15 @@ def test_two_processes_leave_one_valid_entry(tmp_path):
     assert sorted(r[1] for r in results) == [False, True]  # one computed, the other waited and read it
     mesh = _cache_test_mesh()
     assert len(DecompositionCache(tmp_path).get(mesh.vertices, mesh.faces, PRESETS["fast"])) == results[0][0]
+
+
+def test_a_corrupt_or_foreign_cache_entry_is_a_clear_error(tmp_path):
+    from toolkit.errors import FormatError
+
+    mesh = _cache_test_mesh()
+    cache = DecompositionCache(tmp_path)
+    path = cache.path_for(mesh_digest(mesh.vertices, mesh.faces), PRESETS["fast"])
+    path.parent.mkdir(parents=True)
+    path.write_bytes(b"not an npz")
+    with pytest.raises(FormatError, match="corrupt decomposition cache entry.*delete it to recompute"):
+        cache.decompose(mesh.vertices, mesh.faces, PRESETS["fast"])

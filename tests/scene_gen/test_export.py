@@ -131,7 +131,7 @@ def test_mjcf_loads_from_another_cwd_with_scene_poses_names_and_labels(scene, mj
             np.testing.assert_allclose(data.xipos[b], T[:3, :3] @ props.com + T[:3, 3], atol=1e-5)
 
 
-def test_mjcf_scene_as_composed_rests_on_the_table(scene, mjcf_path):
+def test_mjcf_settled_scene_stays_at_rest_on_the_table(scene, mjcf_path):
     import mujoco
 
     model = mujoco.MjModel.from_xml_path(str(mjcf_path))
