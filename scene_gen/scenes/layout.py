@@ -39,7 +39,8 @@ def stable_rest_poses(asset: MeshAsset) -> tuple[np.ndarray, np.ndarray]:
     import trimesh
 
     mesh = trimesh.Trimesh(asset.vertices, asset.faces, process=False)
-    poses, probs = trimesh.poses.compute_stable_poses(mesh, n_samples=1)
+    with np.errstate(invalid="ignore"):  # trimesh takes sqrt of tiny negative numbers for flat faces
+        poses, probs = trimesh.poses.compute_stable_poses(mesh, n_samples=1)
     out = []
     for T in poses:
         v = asset.vertices @ T[:3, :3].T + T[:3, 3]
