@@ -19,7 +19,7 @@ def _run_generate(args: argparse.Namespace) -> int:
     if not args.quiet:
         print(summary.table(), file=sys.stderr)
     print(f"wrote {args.out}")
-    return 0
+    return 1 if summary.failed and not (summary.written or summary.skipped_existing) else 0
 
 
 def register_generate(sub: argparse._SubParsersAction) -> None:

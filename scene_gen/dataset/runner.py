@@ -9,6 +9,7 @@ Output layout under the dataset root DIR (variant "vanilla" shown):
     DIR/sidecar/TO-vanilla/id<N>/scene.json       scene description, cameras, seeds, config (human-readable)
     DIR/sidecar/TO-vanilla/id<N>/scene.npz        the full Scene contract (meshes included), `toolkit.contracts.load`
     DIR/sidecar/TO-vanilla/id<N>/gt_meshes.glb    ground-truth meshes in the world frame, one node per element
+    DIR/failures.jsonl                            scenes whose every attempt failed the physics check, and why
 
 A scene is finished once its `scene.json` exists (it is written last); a rerun skips finished
 scenes, so an interrupted run resumes. Scene k's seed is derive_seed(run seed, "scene", k).
@@ -32,14 +33,20 @@ from loaders.toscene import split_line, variant_folder, write_class_means, write
 from scene_gen.dataset.config import GenerateConfig
 from scene_gen.fusion.labelling import label_exact
 from scene_gen.fusion.tsdf import TsdfFuser, TsdfSettings
-from scene_gen.scenes.build import build_scene
+from scene_gen.scenes.build import SceneFailed, build_scene
 from scene_gen.sensor.raycast import RaycastRenderer
 from scene_gen.sensor.trajectory import OrbitScan
 from toolkit import __version__
 from toolkit.config import config_to_dict
 from toolkit.contracts import Camera, CameraIntrinsics, LabelledCloud, Scene, save
 from toolkit.errors import OutputError
-from toolkit.io import atomic_path, ensure_writable_dir, remove_stale_temporaries, write_json_atomic
+from toolkit.io import (
+    atomic_path,
+    ensure_writable_dir,
+    remove_stale_temporaries,
+    write_json_atomic,
+    write_text_atomic,
+)
 from toolkit.seeding import derive_seed, make_rng
 from toolkit.taxonomy import class_name
 
@@ -275,6 +282,7 @@ def finalize(paths: DatasetPaths, jobs: list[SceneJob], cfg: GenerateConfig) -> 
 class RunSummary:
     written: int = 0
     skipped_existing: int = 0
+    failed: int = 0
     points: int = 0
     objects: int = 0
     seconds: dict[str, float] = field(default_factory=lambda: dict.fromkeys(STAGES, 0.0))
@@ -283,7 +291,8 @@ class RunSummary:
     def table(self) -> str:
         total = sum(self.seconds.values()) or 1.0
         lines = [
-            f"scenes written: {self.written}, already done (skipped): {self.skipped_existing}",
+            f"scenes written: {self.written}, already done (skipped): {self.skipped_existing}, failed: {self.failed}"
+            + (" (reasons in failures.jsonl)" if self.failed else ""),
             f"objects: {self.objects}, points: {self.points}",
             f"wall time: {self.wall_seconds:.1f} s"
             + (f" ({3600 * self.written / self.wall_seconds:.0f} scenes/hour)" if self.written and self.wall_seconds else ""),
@@ -349,13 +358,18 @@ def generate_dataset(
     prepare_output(root, record, paths, overwrite)
     jobs = scene_jobs(num_scenes, seed, cfg)
     summary = RunSummary()
+    failures: list[dict[str, Any]] = []
     start = time.perf_counter()
     bar = tqdm(jobs, desc="scenes", unit="scene", disable=(not progress) if progress is not None else None, file=sys.stderr)
     for job in bar:
         if paths.done_marker(job).exists():
             summary.skipped_existing += 1
             continue
-        result = make_scene(job, cfg)
+        try:
+            result = make_scene(job, cfg)
+        except SceneFailed as exc:  # every attempt failed its physics check: record why, go on
+            failures.append({"scene_id": job.scene_id, "seed": job.seed, "reasons": list(exc.reasons)})
+            continue
         seconds = dict(result.seconds)
         seconds["write"] = write_scene(result, cfg, seed, preset, paths)
         for stage, s in seconds.items():
@@ -365,5 +379,7 @@ def generate_dataset(
         summary.objects += len(result.scene.objects)
         bar.set_postfix(points=len(result.cloud), objects=len(result.scene.objects))
     finalize(paths, jobs, cfg)
+    write_text_atomic(root / "failures.jsonl", "".join(json.dumps(f, sort_keys=True) + "\n" for f in failures))
+    summary.failed = len(failures)
     summary.wall_seconds = time.perf_counter() - start
     return summary

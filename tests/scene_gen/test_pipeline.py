@@ -169,3 +169,15 @@ def test_voxel_size_override_changes_density(tmp_path, small_cfg, small_dataset,
     with np.load(out / "TO-vanilla/train/id0.npz") as z, np.load(small_dataset / "TO-vanilla/train/id0.npz") as fine:
         ratio = len(fine["xyz"]) / len(z["xyz"])
     assert 1.6 < ratio < 3.2, ratio  # surface samples scale like 1 / voxel^2 (1.5^2 = 2.25)
+
+
+def test_scenes_that_fail_every_attempt_are_recorded_and_the_run_goes_on(tmp_path, small_cfg):
+    from toolkit.config import config_from_dict, config_to_dict
+
+    data = config_to_dict(small_cfg)
+    data["physics"].update(max_penetration=1e-9, retries=1)  # resting contacts always penetrate a little
+    cfg = config_from_dict(type(small_cfg), data)
+    summary = generate_dataset(tmp_path / "ds", 2, seed=1, cfg=cfg, progress=False)
+    assert (summary.written, summary.failed) == (0, 2)
+    lines = [json.loads(x) for x in (tmp_path / "ds" / "failures.jsonl").read_text().splitlines()]
+    assert [x["scene_id"] for x in lines] == ["id0", "id1"] and all(len(x["reasons"]) == 2 for x in lines)
