@@ -2,7 +2,7 @@
 #   make demo        set up + generate a small TO-Scene dataset on built-in defaults (out/demo)
 #   make test        set up + run the test suite (about 10 minutes on 2 cores)
 #   make check-full  set up + the slow checks too
-#   make bench       set up + print per-stage timings
+#   make bench       set up + run every benchmark in benchmarks/
 
 SHELL := /bin/bash
 .SHELLFLAGS := -eo pipefail -c
