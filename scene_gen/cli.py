@@ -13,9 +13,12 @@ def _run_generate(args: argparse.Namespace) -> int:
 
     if args.num_scenes < 1:
         raise ConfigError(f"--num-scenes must be >= 1, got {args.num_scenes}")
+    if args.workers < 1:
+        raise ConfigError(f"--workers must be >= 1, got {args.workers}")
     cfg = resolve_generate_config(args.preset, args.config, tuple(args.overrides))
     summary = generate_dataset(args.out, args.num_scenes, args.seed, cfg, preset=args.preset,
-                               overwrite=args.overwrite, progress=None if not args.quiet else False)
+                               overwrite=args.overwrite, progress=None if not args.quiet else False,
+                               workers=args.workers)
     if not args.quiet:
         print(summary.table(), file=sys.stderr)
     print(f"wrote {args.out}")
@@ -34,6 +37,7 @@ def register_generate(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--seed", type=int, default=0, help="run seed; scene k uses a seed derived from it (default 0)")
     p.add_argument("--preset", default="vanilla", help="preset name (default vanilla)")
     p.add_argument("--config", default=None, help="YAML file of settings applied over the preset")
+    p.add_argument("--workers", type=int, default=1, help="worker processes (default 1); output is the same for any count")
     p.add_argument("--overwrite", action="store_true", help="delete this run's earlier output in --out first")
     p.add_argument("--quiet", action="store_true", help="no progress bar or summary")
     p.add_argument("overrides", nargs="*", metavar="KEY=VALUE", help="dotted config overrides")

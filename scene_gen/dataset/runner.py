@@ -339,6 +339,49 @@ def prepare_output(root: Path, record: dict[str, Any], paths: DatasetPaths, over
     write_json_atomic(run_file, {**record, "versions": _versions()})
 
 
+@dataclass(frozen=True)
+class JobOutcome:
+    """What making one scene produced, small enough to send back from a worker process."""
+
+    scene_id: str
+    seed: int
+    seconds: dict[str, float]
+    points: int = 0
+    objects: int = 0
+    failure: tuple[str, ...] | None = None
+
+
+def run_job(job: SceneJob, cfg: GenerateConfig, run_seed: int, preset: str, root: Path) -> JobOutcome:
+    """Make and write one scene (in this process or a worker). A SceneFailed becomes a failure outcome."""
+    paths = DatasetPaths(root=root, variant=cfg.output.variant)
+    try:
+        result = make_scene(job, cfg)
+    except SceneFailed as exc:  # every attempt failed its physics check: record why, go on
+        return JobOutcome(job.scene_id, job.seed, {}, failure=exc.reasons)
+    seconds = dict(result.seconds)
+    seconds["write"] = write_scene(result, cfg, run_seed, preset, paths)
+    return JobOutcome(job.scene_id, job.seed, seconds, len(result.cloud), len(result.scene.objects))
+
+
+def _outcomes(todo: list[SceneJob], cfg: GenerateConfig, seed: int, preset: str, root: Path, workers: int):
+    """Outcomes as scenes finish: in this process for one worker, else in a pool of spawned processes.
+
+    Every scene's files depend only on its job, so the dataset is the same bytes for any worker count.
+    """
+    if workers <= 1 or len(todo) <= 1:
+        for job in todo:
+            yield run_job(job, cfg, seed, preset, root)
+        return
+    import multiprocessing as mp
+    from concurrent.futures import ProcessPoolExecutor, as_completed
+
+    # spawn, not fork: Open3D's and Embree's thread pools do not survive a fork
+    with ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("spawn")) as pool:
+        futures = [pool.submit(run_job, job, cfg, seed, preset, root) for job in todo]
+        for future in as_completed(futures):
+            yield future.result()
+
+
 def generate_dataset(
     out: str | Path,
     num_scenes: int,
@@ -347,9 +390,9 @@ def generate_dataset(
     preset: str = "vanilla",
     overwrite: bool = False,
     progress: bool | None = None,
-    log=print,
+    workers: int = 1,
 ) -> RunSummary:
-    """Make `num_scenes` scenes under `out`; resumes a previous run with the same settings."""
+    """Make `num_scenes` scenes under `out` with `workers` processes; resumes a run with the same settings."""
     from tqdm import tqdm
 
     root = Path(out)
@@ -360,25 +403,24 @@ def generate_dataset(
     summary = RunSummary()
     failures: list[dict[str, Any]] = []
     start = time.perf_counter()
-    bar = tqdm(jobs, desc="scenes", unit="scene", disable=(not progress) if progress is not None else None, file=sys.stderr)
-    for job in bar:
-        if paths.done_marker(job).exists():
-            summary.skipped_existing += 1
+    todo = [job for job in jobs if not paths.done_marker(job).exists()]
+    summary.skipped_existing = len(jobs) - len(todo)
+    bar = tqdm(total=len(jobs), initial=summary.skipped_existing, desc="scenes", unit="scene",
+               disable=(not progress) if progress is not None else None, file=sys.stderr)
+    for outcome in _outcomes(todo, cfg, seed, preset, root, workers):
+        bar.update(1)
+        if outcome.failure is not None:
+            failures.append({"scene_id": outcome.scene_id, "seed": outcome.seed, "reasons": list(outcome.failure)})
             continue
-        try:
-            result = make_scene(job, cfg)
-        except SceneFailed as exc:  # every attempt failed its physics check: record why, go on
-            failures.append({"scene_id": job.scene_id, "seed": job.seed, "reasons": list(exc.reasons)})
-            continue
-        seconds = dict(result.seconds)
-        seconds["write"] = write_scene(result, cfg, seed, preset, paths)
-        for stage, s in seconds.items():
+        for stage, s in outcome.seconds.items():
             summary.seconds[stage] += s
         summary.written += 1
-        summary.points += len(result.cloud)
-        summary.objects += len(result.scene.objects)
-        bar.set_postfix(points=len(result.cloud), objects=len(result.scene.objects))
+        summary.points += outcome.points
+        summary.objects += outcome.objects
+        bar.set_postfix(points=outcome.points, objects=outcome.objects)
+    bar.close()
     finalize(paths, jobs, cfg)
+    failures.sort(key=lambda f: int(f["scene_id"][2:]))
     write_text_atomic(root / "failures.jsonl", "".join(json.dumps(f, sort_keys=True) + "\n" for f in failures))
     summary.failed = len(failures)
     summary.wall_seconds = time.perf_counter() - start

@@ -181,3 +181,14 @@ def test_scenes_that_fail_every_attempt_are_recorded_and_the_run_goes_on(tmp_pat
     assert (summary.written, summary.failed) == (0, 2)
     lines = [json.loads(x) for x in (tmp_path / "ds" / "failures.jsonl").read_text().splitlines()]
     assert [x["scene_id"] for x in lines] == ["id0", "id1"] and all(len(x["reasons"]) == 2 for x in lines)
+
+
+def test_two_workers_write_the_same_bytes_as_one(tmp_path, small_cfg, small_dataset):
+    out = tmp_path / "two"
+    summary = generate_dataset(out, 3, seed=11, cfg=small_cfg, progress=False, workers=2)
+    assert summary.written == 3
+    for k in range(3):
+        split = "val" if k % 5 == 4 else "train"
+        for rel in (f"TO-vanilla/{split}/id{k}.npz", f"sidecar/TO-vanilla/id{k}/scene.json",
+                    f"sidecar/TO-vanilla/id{k}/scene.npz", f"sidecar/TO-vanilla/id{k}/gt_meshes.glb"):
+            assert (out / rel).read_bytes() == (small_dataset / rel).read_bytes(), rel
