@@ -14,17 +14,19 @@ from __future__ import annotations
 import contextlib
 import fcntl
 import hashlib
+import io
 import json
 import os
 import time
+import warnings
 import zipfile
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
 import numpy as np
 
-from toolkit.errors import ConfigError, FormatError
-from toolkit.io import write_npz_atomic
+from toolkit.errors import ConfigError, FormatError, ToolkitError
+from toolkit.io import npz_bytes, write_npz_atomic
 
 CACHE_FORMAT = 1
 
@@ -102,8 +104,52 @@ def default_cache_dir() -> Path:
     return base / "coacd"
 
 
-def run_coacd(vertices: np.ndarray, faces: np.ndarray, settings: DecompositionSettings) -> list[tuple[np.ndarray, np.ndarray]]:
-    """CoACD on one mesh, uncached; convex parts as (vertices float64, faces int32)."""
+class DecompositionFailed(ToolkitError):
+    """CoACD could not decompose a mesh (it crashed or gave nothing)."""
+
+
+def run_coacd(vertices: np.ndarray, faces: np.ndarray, settings: DecompositionSettings,
+              timeout: float = 600.0) -> list[tuple[np.ndarray, np.ndarray]]:
+    """CoACD on one mesh, uncached, in a child process (CoACD aborts its process on some meshes).
+
+    Raises DecompositionFailed when the child dies or times out. Convex parts as (vertices, faces).
+    """
+    import subprocess
+    import sys
+
+    payload = npz_bytes({
+        "vertices": np.asarray(vertices, np.float64), "faces": np.asarray(faces, np.int32),
+        "settings": np.frombuffer(json.dumps(asdict(settings), sort_keys=True).encode(), np.uint8),
+    })
+    try:
+        res = subprocess.run([sys.executable, "-m", "scene_gen.assets.coacd_worker"], input=payload,
+                             capture_output=True, timeout=timeout)
+    except subprocess.TimeoutExpired as exc:
+        raise DecompositionFailed(f"CoACD did not finish within {timeout:.0f} s") from exc
+    if res.returncode != 0:
+        why = (res.stderr.decode(errors="replace").strip().splitlines() or [f"exit status {res.returncode}"])[-1]
+        raise DecompositionFailed(f"CoACD failed ({why[:200]})")
+    with np.load(io.BytesIO(res.stdout), allow_pickle=False) as z:
+        verts, fcs, vc, fc = z["vertices"], z["faces"], z["vertex_counts"], z["face_counts"]
+    hulls, v0, f0 = [], 0, 0
+    for nv, nf in zip(vc.tolist(), fc.tolist(), strict=True):
+        hulls.append((verts[v0:v0 + nv], fcs[f0:f0 + nf]))
+        v0, f0 = v0 + nv, f0 + nf
+    if not hulls:
+        raise DecompositionFailed("CoACD returned no convex parts")
+    return hulls
+
+
+def convex_hull_parts(vertices: np.ndarray, faces: np.ndarray) -> list[tuple[np.ndarray, np.ndarray]]:
+    """The mesh's single convex hull, as a one-part decomposition."""
+    import trimesh
+
+    hull = trimesh.Trimesh(np.asarray(vertices, np.float64), np.asarray(faces), process=False).convex_hull
+    return [(np.asarray(hull.vertices, np.float64), np.asarray(hull.faces, np.int32))]
+
+
+def run_coacd_in_process(vertices: np.ndarray, faces: np.ndarray, settings: DecompositionSettings) -> list[tuple[np.ndarray, np.ndarray]]:
+    """CoACD on one mesh in this process (see `run_coacd` for the isolated, safe entry point)."""
     import coacd
 
     coacd.set_log_level("error")
@@ -149,15 +195,21 @@ class DecompositionCache:
             if hit is not None:
                 return hit
             t0 = time.perf_counter()
-            hulls = run_coacd(vertices, faces, settings)
+            try:
+                hulls = run_coacd(vertices, faces, settings)
+                note = ""
+            except DecompositionFailed as exc:
+                # cached too, so a mesh that crashes CoACD is not retried by every scene that uses it
+                hulls, note = convex_hull_parts(vertices, faces), f"convex hull fallback: {exc}"
+                warnings.warn(f"{note} (mesh {digest[:12]})", stacklevel=2)
             seconds = time.perf_counter() - t0
-            self._write(path, hulls, digest, settings)
+            self._write(path, hulls, digest, settings, note)
         return ConvexDecomposition(tuple(hulls), digest, settings, seconds=seconds, from_cache=False)
 
-    def _write(self, path: Path, hulls, digest: str, settings: DecompositionSettings) -> None:
+    def _write(self, path: Path, hulls, digest: str, settings: DecompositionSettings, note: str = "") -> None:
         verts = np.concatenate([v for v, _ in hulls]) if hulls else np.zeros((0, 3))
         faces = np.concatenate([f for _, f in hulls]) if hulls else np.zeros((0, 3), np.int32)
-        meta = json.dumps({"format": CACHE_FORMAT, "mesh": digest, "settings": asdict(settings)}, sort_keys=True)
+        meta = json.dumps({"format": CACHE_FORMAT, "mesh": digest, "settings": asdict(settings), "note": note}, sort_keys=True)
         write_npz_atomic(path, {
             "meta": np.frombuffer(meta.encode(), np.uint8),
             "vertices": verts,
