@@ -186,3 +186,23 @@ def test_a_corrupt_or_foreign_cache_entry_is_a_clear_error(tmp_path):
     path.write_bytes(b"not an npz")
     with pytest.raises(FormatError, match="corrupt decomposition cache entry.*delete it to recompute"):
         cache.decompose(mesh.vertices, mesh.faces, PRESETS["fast"])
+
+
+def test_a_mesh_that_crashes_coacd_falls_back_to_its_convex_hull(tmp_path):
+    """CoACD 1.0.14 aborts (C++ logic_error) on this pool globe; the run must survive it, once."""
+    from scene_gen.assets.pool import pool_asset
+
+    import warnings
+
+    globe = pool_asset(0, "globe", 5)
+    cache = DecompositionCache(tmp_path)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        first = cache.decompose(globe.vertices, globe.faces, PRESETS["fast"])
+    if not any("convex hull fallback" in str(w.message) for w in caught):
+        pytest.skip("this CoACD build decomposes the mesh without crashing")
+    assert len(first) == 1
+    hull = trimesh.Trimesh(globe.vertices, globe.faces).convex_hull
+    assert abs(trimesh.Trimesh(*first.hulls[0]).volume - hull.volume) < 1e-12
+    again = cache.decompose(globe.vertices, globe.faces, PRESETS["fast"])
+    assert again.from_cache and len(again) == 1  # the failure is cached, not retried
