@@ -190,9 +190,9 @@ def test_a_corrupt_or_foreign_cache_entry_is_a_clear_error(tmp_path):
 
 def test_a_mesh_that_crashes_coacd_falls_back_to_its_convex_hull(tmp_path):
     """CoACD 1.0.14 aborts (C++ logic_error) on this pool globe; the run must survive it, once."""
-    from scene_gen.assets.pool import pool_asset
-
     import warnings
+
+    from scene_gen.assets.pool import pool_asset
 
     globe = pool_asset(0, "globe", 5)
     cache = DecompositionCache(tmp_path)
