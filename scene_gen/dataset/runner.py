@@ -31,6 +31,7 @@ import numpy as np
 
 from loaders.toscene import split_line, variant_folder, write_class_means, write_scene_file, write_split_list
 from scene_gen.dataset.config import GenerateConfig
+from scene_gen.export.glb import export_glb
 from scene_gen.fusion.labelling import label_exact
 from scene_gen.fusion.tsdf import TsdfFuser, TsdfSettings
 from scene_gen.scenes.build import SceneFailed, build_scene
@@ -41,7 +42,6 @@ from toolkit.config import config_to_dict
 from toolkit.contracts import Camera, CameraIntrinsics, LabelledCloud, Scene, save
 from toolkit.errors import OutputError
 from toolkit.io import (
-    atomic_path,
     ensure_writable_dir,
     remove_stale_temporaries,
     write_json_atomic,
@@ -221,27 +221,6 @@ def sidecar_record(result: SceneResult, cfg: GenerateConfig, run_seed: int, pres
     }
 
 
-def gt_mesh_node_name(instance_id: int, class_id: int, index: int) -> str:
-    """GLB node name of a scene element: `e<index>_inst<instance>_cls<class id>`."""
-    return f"e{index:03d}_inst{instance_id}_cls{class_id}"
-
-
-def write_gt_meshes(path: Path, scene: Scene) -> None:
-    """The scene's meshes in world coordinates (z up, metres; not converted to glTF's y-up), one node each."""
-    import trimesh
-
-    tm_scene = trimesh.Scene()
-    for index, element in enumerate(scene.elements):
-        mesh = trimesh.Trimesh(element.world_vertices(), element.asset.faces, process=False,
-                               vertex_colors=np.concatenate([element.asset.vertex_colors,
-                                                             np.full((len(element.asset.vertex_colors), 1), 255, np.uint8)], axis=1))
-        name = gt_mesh_node_name(element.instance_id, element.class_id, index)
-        tm_scene.add_geometry(mesh, geom_name=name, node_name=name)
-    data = tm_scene.export(file_type="glb")
-    with atomic_path(path) as tmp:
-        tmp.write_bytes(data)
-
-
 def write_scene(result: SceneResult, cfg: GenerateConfig, run_seed: int, preset: str, paths: DatasetPaths) -> float:
     """Write one scene's files (cloud first, sidecar marker last); returns the seconds it took."""
     t0 = time.perf_counter()
@@ -253,7 +232,7 @@ def write_scene(result: SceneResult, cfg: GenerateConfig, run_seed: int, preset:
     side.mkdir(parents=True, exist_ok=True)
     save(result.scene, side / "scene.npz")
     if cfg.output.write_gt_meshes:
-        write_gt_meshes(side / "gt_meshes.glb", result.scene)
+        export_glb(result.scene, side / "gt_meshes.glb")
     write_json_atomic(paths.done_marker(job), sidecar_record(result, cfg, run_seed, preset, paths))
     return time.perf_counter() - t0
 

@@ -18,10 +18,8 @@ _NODE_RE = re.compile(r"^e(\d+)_inst(\d+)_cls(\d+)$")
 
 
 def node_name(index: int, element: SceneElement) -> str:
-    """`e<index>_inst<instance>_cls<class id>`: the GLB node (and USD prim) name of `scene.elements[index]`.
-
-    The same format as `scene_gen.dataset.runner.gt_mesh_node_name`.
-    """
+    """`e<index>_inst<instance>_cls<class id>`: the GLB node (and USD prim) name of `scene.elements[index]`
+    (also the node names of the `gt_meshes.glb` that `tabletop generate` writes)."""
     return f"e{index:03d}_inst{element.instance_id}_cls{element.class_id}"
 
 

@@ -60,8 +60,6 @@ def _mat_quat(R: np.ndarray) -> np.ndarray:
 def test_glb_reloads_with_the_same_instances_and_world_vertices(scene, tmp_path):
     import trimesh
 
-    from scene_gen.dataset.runner import gt_mesh_node_name
-
     path = export_glb(scene, tmp_path / "scene.glb")
     loaded = trimesh.load(path, force="scene")
     names = list(loaded.graph.nodes_geometry)
@@ -70,7 +68,7 @@ def test_glb_reloads_with_the_same_instances_and_world_vertices(scene, tmp_path)
     assert Counter((i, c) for _, i, c in parsed) == Counter((e.instance_id, e.class_id) for e in scene.elements)
     for name, (index, _, _) in zip(names, parsed, strict=True):
         element = scene.elements[index]
-        assert name == gt_mesh_node_name(element.instance_id, element.class_id, index)
+        assert name == f"e{index:03d}_inst{element.instance_id}_cls{element.class_id}"  # the documented format
         transform, geom = loaded.graph[name]
         mesh = loaded.geometry[geom]
         world = mesh.vertices @ transform[:3, :3].T + transform[:3, 3]
