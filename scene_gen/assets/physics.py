@@ -73,3 +73,14 @@ def physical_properties(vertices: np.ndarray, faces: np.ndarray, density: float,
         friction=float(friction),
         density=float(density),
     )
+
+
+def physical_properties_or_hull(vertices: np.ndarray, faces: np.ndarray, density: float,
+                                friction: float) -> tuple[PhysicalProperties, bool]:
+    """`physical_properties`, or those of the convex hull when the mesh encloses no volume (an open
+    mesh). Returns (properties, whether the hull was used)."""
+    try:
+        return physical_properties(vertices, faces, density, friction), False
+    except ContractError:
+        hull = trimesh.Trimesh(np.asarray(vertices, np.float64), np.asarray(faces), process=False).convex_hull
+        return physical_properties(hull.vertices, hull.faces, density, friction), True

@@ -61,20 +61,11 @@ def rigid_properties(element: SceneElement) -> RigidProperties:
 
     A mesh that is not watertight gets the properties of its convex hull (an upper bound on the mass).
     """
-    import trimesh
-
-    from scene_gen.assets.physics import class_physics, physical_properties
-    from toolkit.errors import ContractError
+    from scene_gen.assets.physics import class_physics, physical_properties_or_hull
 
     density, friction = class_physics(class_name(element.class_id))
     v, f = element.asset.vertices, element.asset.faces
-    from_hull = False
-    try:
-        props = physical_properties(v, f, density, friction)
-    except ContractError:
-        hull = trimesh.Trimesh(v, f, process=False).convex_hull
-        props = physical_properties(hull.vertices, hull.faces, density, friction)
-        from_hull = True
+    props, from_hull = physical_properties_or_hull(v, f, density, friction)
     return RigidProperties(mass=props.mass, com=np.asarray(props.center_of_mass, np.float64),
                            inertia=np.asarray(props.inertia, np.float64), density=props.density,
                            friction=props.friction, from_hull=from_hull)

@@ -11,7 +11,6 @@ import os
 from pathlib import Path
 
 import numpy as np
-import trimesh
 
 from scene_gen.export._common import check_output_file, is_object, rigid_properties, safe_class_name
 from toolkit.contracts import Scene, SceneElement
@@ -61,7 +60,7 @@ def build_spec(scene: Scene, assets_dirname: str, cache=None, preset: str = "fas
     """(MjSpec, {file name: OBJ text}) of `scene`; mesh files are named relative to `assets_dirname`."""
     import mujoco
 
-    from scene_gen.assets.collision import DecompositionCache
+    from scene_gen.assets.collision import DecompositionCache, convex_hull_parts
     from scene_gen.assets.collision import preset as decomposition_preset
 
     settings = decomposition_preset(preset)
@@ -97,8 +96,7 @@ def build_spec(scene: Scene, assets_dirname: str, cache=None, preset: str = "fas
         if is_object(element):
             hulls = cache.decompose(element.asset.vertices, element.asset.faces, settings).hulls
         else:  # background parts (table top, legs, floor, chair parts) are convex: their hull is exact
-            hull = trimesh.Trimesh(element.asset.vertices, element.asset.faces, process=False).convex_hull
-            hulls = ((np.asarray(hull.vertices), np.asarray(hull.faces)),)
+            hulls = convex_hull_parts(element.asset.vertices, element.asset.faces)
         k = 0
         for hv, hf in hulls:
             if len(hv) < 4 or _hull_volume(hv, hf) < MIN_HULL_VOLUME:

@@ -19,10 +19,9 @@ from dataclasses import dataclass, replace
 import numpy as np
 import trimesh
 
-from scene_gen.assets.collision import DecompositionCache, preset
-from scene_gen.assets.physics import class_physics, physical_properties
+from scene_gen.assets.collision import DecompositionCache, convex_hull_parts, preset
+from scene_gen.assets.physics import class_physics, physical_properties_or_hull
 from toolkit.contracts import MeshAsset, Scene
-from toolkit.errors import ContractError
 from toolkit.taxonomy import FLOOR_ID, class_name
 
 
@@ -101,21 +100,15 @@ ROLLING = 0.001
 FALLEN_DEPTH = 0.05
 
 
-def _convex_hull(asset: MeshAsset) -> tuple[np.ndarray, np.ndarray]:
-    hull = trimesh.Trimesh(asset.vertices, asset.faces, process=False).convex_hull
-    return np.asarray(hull.vertices), np.asarray(hull.faces, np.int32)
-
-
 def collision_hulls(asset: MeshAsset, settings: SettleSettings, cache: DecompositionCache | None = None) -> list[tuple[np.ndarray, np.ndarray]]:
     """Convex parts (vertices, faces) in the asset frame used for the asset's collisions."""
     mode = settings.collision
     if mode == "convex":
-        return [_convex_hull(asset)]
+        return convex_hull_parts(asset.vertices, asset.faces)
     if mode == "auto":
         mesh = trimesh.Trimesh(asset.vertices, asset.faces, process=False)
-        hull = mesh.convex_hull
-        if mesh.is_watertight and mesh.volume > 0 and mesh.volume >= settings.convex_ratio * hull.volume:
-            return [(np.asarray(hull.vertices), np.asarray(hull.faces, np.int32))]
+        if mesh.is_watertight and mesh.volume > 0 and mesh.volume >= settings.convex_ratio * mesh.convex_hull.volume:
+            return convex_hull_parts(asset.vertices, asset.faces)
         mode = "fast"
     cache = cache or DecompositionCache()
     return list(cache.decompose(asset.vertices, asset.faces, preset(mode)).hulls)
@@ -154,7 +147,7 @@ def build_spec(scene: Scene, settings: SettleSettings, cache: DecompositionCache
         if element.class_id == FLOOR_ID:
             world.add_geom(name="floor", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[0, 0, 1], solref=solref)
             continue
-        verts, faces = _convex_hull(element.asset)
+        ((verts, faces),) = convex_hull_parts(element.asset.vertices, element.asset.faces)
         mesh_name = f"bg{k}_hull"
         spec.add_mesh(name=mesh_name, uservert=verts.reshape(-1).tolist(), userface=faces.reshape(-1).tolist())
         T = element.T_world_from_object
@@ -164,11 +157,7 @@ def build_spec(scene: Scene, settings: SettleSettings, cache: DecompositionCache
     for obj in scene.objects:
         cls = class_name(obj.class_id)
         density, friction = class_physics(cls)
-        try:
-            props = physical_properties(obj.asset.vertices, obj.asset.faces, density, friction)
-        except ContractError:  # an open mesh has no volume: take its convex hull's mass properties
-            hv, hf = _convex_hull(obj.asset)
-            props = physical_properties(hv, hf, density, friction)
+        props, _ = physical_properties_or_hull(obj.asset.vertices, obj.asset.faces, density, friction)
         T = obj.T_world_from_object
         name = f"obj{obj.instance_id}"
         body = world.add_body(name=name, pos=T[:3, 3], quat=_quat_wxyz(T[:3, :3]))
