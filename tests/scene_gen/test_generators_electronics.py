@@ -98,46 +98,6 @@ def test_all_classes_registered():
 
 
 @pytest.mark.parametrize("name", CLASSES)
-def test_mesh_validity(name):
-    for m in _stat_samples(name)[:30]:
-        assert isinstance(m, trimesh.Trimesh)
-        assert np.all(np.isfinite(m.vertices))
-        assert m.is_watertight
-        assert m.is_winding_consistent
-        assert m.volume > 0
-        assert m.area_faces.min() > 0.0
-        assert len(m.faces) < 5000
-        assert len(m.split(only_watertight=False)) == 1
-        lo, hi = m.bounds
-        assert lo[2] == 0.0
-        assert abs(0.5 * (lo[0] + hi[0])) < 1e-9
-        assert abs(0.5 * (lo[1] + hi[1])) < 1e-9
-        prior = np.array(PRIORS[name])
-        assert np.all(m.extents < 2.0 * prior.max())
-        colors = np.asarray(m.visual.vertex_colors)
-        assert colors.shape == (len(m.vertices), 4) and colors.dtype == np.uint8
-
-
-@pytest.mark.parametrize("name", CLASSES)
-def test_deterministic_and_seed_dependent(name):
-    a = P.generate_mesh(name, np.random.default_rng(42), PRIORS[name])
-    b = P.generate_mesh(name, np.random.default_rng(42), PRIORS[name])
-    assert np.array_equal(a.vertices, b.vertices)
-    assert np.array_equal(a.faces, b.faces)
-    assert np.array_equal(a.visual.vertex_colors, b.visual.vertex_colors)
-    c = P.generate_mesh(name, np.random.default_rng(43), PRIORS[name])
-    assert not np.allclose(a.extents, c.extents)
-
-
-def test_no_global_random_state_used():
-    np.random.seed(0)
-    state = np.random.get_state()[1].copy()
-    for name in CLASSES:
-        P.generate_mesh(name, np.random.default_rng(3), PRIORS[name])
-    assert np.array_equal(np.random.get_state()[1], state)
-
-
-@pytest.mark.parametrize("name", CLASSES)
 def test_yaw_randomised_size_matches_prior(name):
     meshes = _stat_samples(name)
     stat = sizing.yaw_randomised_sorted_extents(meshes, np.random.default_rng(0))

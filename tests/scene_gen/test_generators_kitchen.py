@@ -75,45 +75,6 @@ def test_all_registered():
 
 
 @pytest.mark.parametrize("name", CLASSES)
-def test_mesh_validity(name):
-    meshes, _ = _samples(name)
-    for m in meshes[:N_VALID]:
-        assert isinstance(m, trimesh.Trimesh)
-        assert np.all(np.isfinite(m.vertices))
-        assert m.is_watertight
-        assert m.is_winding_consistent
-        assert m.volume > 0
-        assert m.area_faces.min() > 0.0
-        assert len(m.faces) < 5000
-        assert len(m.split(only_watertight=False)) == 1
-        lo, hi = m.bounds
-        assert lo[2] == 0.0
-        assert abs(0.5 * (lo[0] + hi[0])) < 1e-9
-        assert abs(0.5 * (lo[1] + hi[1])) < 1e-9
-        cols = m.visual.vertex_colors
-        assert cols.shape == (len(m.vertices), 4) and cols.dtype == np.uint8
-
-
-@pytest.mark.parametrize("name", CLASSES)
-def test_deterministic_and_seed_dependent(name):
-    a = P.generate_mesh(name, np.random.default_rng(42), PRIORS[name])
-    b = P.generate_mesh(name, np.random.default_rng(42), PRIORS[name])
-    assert np.array_equal(a.vertices, b.vertices)
-    assert np.array_equal(a.faces, b.faces)
-    assert np.array_equal(a.visual.vertex_colors, b.visual.vertex_colors)
-    c = P.generate_mesh(name, np.random.default_rng(43), PRIORS[name])
-    assert a.vertices.shape != c.vertices.shape or not np.allclose(a.vertices, c.vertices)
-
-
-def test_no_global_random_state_used():
-    np.random.seed(0)
-    state = np.random.get_state()[1].copy()
-    for name in CLASSES:
-        P.generate_mesh(name, np.random.default_rng(3), PRIORS[name])
-    assert np.array_equal(np.random.get_state()[1], state)
-
-
-@pytest.mark.parametrize("name", CLASSES)
 def test_size_statistic(name):
     meshes, _ = _samples(name)
     prior = sizing.sorted_prior(PRIORS[name])

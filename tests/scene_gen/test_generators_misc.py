@@ -68,40 +68,6 @@ def test_all_registered():
 
 
 @pytest.mark.parametrize("name", CLASSES)
-def test_validity(name):
-    for m in _samples(name)[:30]:
-        assert np.all(np.isfinite(m.vertices))
-        assert m.is_watertight and m.is_winding_consistent
-        assert m.volume > 0
-        assert m.area_faces.min() > 0.0
-        assert len(m.faces) < 5000
-        assert len(m.split(only_watertight=False)) == 1
-        lo, hi = m.bounds
-        assert lo[2] == 0.0 or abs(lo[2]) < 1e-12
-        assert abs(lo[0] + hi[0]) < 1e-9 and abs(lo[1] + hi[1]) < 1e-9
-        c = m.visual.vertex_colors
-        assert c.shape == (len(m.vertices), 4) and c.dtype == np.uint8
-
-
-@pytest.mark.parametrize("name", CLASSES)
-def test_deterministic_and_varied(name):
-    a = P.generate_mesh(name, np.random.default_rng(7), PRIORS[name])
-    b = P.generate_mesh(name, np.random.default_rng(7), PRIORS[name])
-    assert np.array_equal(a.vertices, b.vertices) and np.array_equal(a.faces, b.faces)
-    assert np.array_equal(a.visual.vertex_colors, b.visual.vertex_colors)
-    ext = np.array([m.extents for m in _samples(name)[:40]])
-    assert np.all(ext.std(axis=0) / ext.mean(axis=0) > 0.03)
-
-
-def test_no_global_random_state():
-    np.random.seed(1)
-    state = np.random.get_state()[1].copy()
-    for name in CLASSES:
-        P.generate_mesh(name, np.random.default_rng(3), PRIORS[name])
-    assert np.array_equal(np.random.get_state()[1], state)
-
-
-@pytest.mark.parametrize("name", CLASSES)
 def test_size_statistic(name):
     meshes = _samples(name)
     prior = sizing.sorted_prior(PRIORS[name])

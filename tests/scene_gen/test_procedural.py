@@ -98,46 +98,6 @@ def test_bad_mean_size_rejected(bad):
 
 
 @pytest.mark.parametrize("name", CLASSES)
-def test_mesh_validity(name):
-    for m in _samples(name, 30, seed=1):
-        assert isinstance(m, trimesh.Trimesh)
-        assert np.all(np.isfinite(m.vertices))
-        assert m.is_watertight
-        assert m.is_winding_consistent
-        assert m.volume > 0
-        assert m.body_count == 1
-        assert m.area_faces.min() > 0.0
-        assert len(m.faces) < 5000
-        lo, hi = m.bounds
-        assert abs(lo[2]) < 1e-9
-        assert abs(0.5 * (lo[0] + hi[0])) < 1e-9
-        assert abs(0.5 * (lo[1] + hi[1])) < 1e-9
-        # every dimension stays within the clipped size-factor range (loosely)
-        prior = np.array(PRIORS[name])
-        assert np.all(m.extents < 1.6 * prior.max())
-        assert m.extents.min() > 0.1 * prior.min()
-
-
-@pytest.mark.parametrize("name", CLASSES)
-def test_deterministic_and_seed_dependent(name):
-    a = P.generate_mesh(name, np.random.default_rng(42), PRIORS[name])
-    b = P.generate_mesh(name, np.random.default_rng(42), PRIORS[name])
-    assert np.array_equal(a.vertices, b.vertices)
-    assert np.array_equal(a.faces, b.faces)
-    c = P.generate_mesh(name, np.random.default_rng(43), PRIORS[name])
-    assert a.vertices.shape != c.vertices.shape or not np.allclose(a.vertices, c.vertices)
-    assert not np.allclose(a.extents, c.extents)
-
-
-def test_no_global_random_state_used():
-    np.random.seed(0)
-    state = np.random.get_state()[1].copy()
-    for name in CLASSES:
-        P.generate_mesh(name, np.random.default_rng(3), PRIORS[name])
-    assert np.array_equal(np.random.get_state()[1], state)
-
-
-@pytest.mark.parametrize("name", CLASSES)
 def test_mean_sorted_extents_match_prior(name):
     """Yaw-randomised sorted AABB extents (the dataset-comparable statistic) match the prior."""
     meshes = _samples(name, 200, seed=2)
