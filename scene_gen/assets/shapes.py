@@ -54,30 +54,27 @@ def revolve(profile: np.ndarray, sections: int) -> trimesh.Trimesh:
     ring_verts[:, :, 0] = ring[:, :1] * c[None, :]
     ring_verts[:, :, 1] = ring[:, :1] * s[None, :]
     ring_verts[:, :, 2] = ring[:, 1:2]
-    start = 0
-    end = 1 + m * n
     verts = np.vstack([[0.0, 0.0, prof[0, 1]], ring_verts.reshape(-1, 3), [0.0, 0.0, prof[-1, 1]]])
 
+    return trimesh.Trimesh(vertices=verts, faces=ring_faces(m, n), process=False)
+
+
+def ring_faces(m: int, n: int) -> np.ndarray:
+    """Faces of the closed tube apex / `m` rings of `n` vertices / apex (vertex 0 and the last are the apexes),
+    wound outward for rings that go counter-clockwise about +z from the first apex to the last."""
     k = np.arange(n)
     k1 = (k + 1) % n
-    faces = []
-    # bottom fan: axis start -> first ring
-    r0 = 1 + k
-    r0n = 1 + k1
-    faces.append(np.column_stack([np.full(n, start), r0n, r0]))
-    # quads between consecutive rings
+    end = 1 + m * n
+    faces = [np.column_stack([np.zeros(n, dtype=np.int64), 1 + k1, 1 + k])]  # fan from the first apex
     i = np.arange(m - 1)[:, None]
     a = 1 + i * n + k[None, :]
     b = 1 + i * n + k1[None, :]
     d = 1 + (i + 1) * n + k[None, :]
     e = 1 + (i + 1) * n + k1[None, :]
-    faces.append(np.stack([a, b, d], axis=-1).reshape(-1, 3))
+    faces.append(np.stack([a, b, d], axis=-1).reshape(-1, 3))  # two triangles per quad between rings
     faces.append(np.stack([b, e, d], axis=-1).reshape(-1, 3))
-    # top fan: last ring -> axis end
-    rl = 1 + (m - 1) * n + k
-    rln = 1 + (m - 1) * n + k1
-    faces.append(np.column_stack([rl, rln, np.full(n, end)]))
-    return trimesh.Trimesh(vertices=verts, faces=np.vstack(faces), process=False)
+    faces.append(np.column_stack([1 + (m - 1) * n + k, 1 + (m - 1) * n + k1, np.full(n, end)]))  # fan to the last apex
+    return np.vstack(faces)
 
 
 def bezier(p: np.ndarray, count: int, include_start: bool = False) -> np.ndarray:

@@ -40,7 +40,6 @@ PRIORS = {
 }
 CLASSES = sorted(PRIORS)
 N_STAT = 200
-N_VALID = 30
 
 #: Footprints that are elongated by nature.  The sorted statistic compares the mean of
 #: max(dx, dy) at random yaw with max(mean dx, mean dy) of the dataset, which for an

@@ -19,7 +19,7 @@ import numpy as np
 import trimesh
 
 from scene_gen.assets.registry import register_generator
-from scene_gen.assets.shapes import bezier, box, clean, factor, revolve, shell_profile, uniform
+from scene_gen.assets.shapes import bezier, box, clean, factor, revolve, ring_faces, shell_profile, uniform
 from scene_gen.assets.sizing import rectangle_sides_for_mean_width
 
 # --------------------------------------------------------------------------
@@ -96,23 +96,6 @@ def _pick(mask: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return np.where(mask[:, None], a[None, :], b[None, :]).astype(np.uint8)
 
 
-def _ring_faces(m: int, n: int) -> np.ndarray:
-    """Faces of an apex / ``m`` rings of ``n`` / apex tube (vertex 0 and last are the apexes)."""
-    k = np.arange(n)
-    k1 = (k + 1) % n
-    end = 1 + m * n
-    faces = [np.column_stack([np.zeros(n, dtype=np.int64), 1 + k1, 1 + k])]
-    i = np.arange(m - 1)[:, None]
-    a = 1 + i * n + k[None, :]
-    b = 1 + i * n + k1[None, :]
-    d = 1 + (i + 1) * n + k[None, :]
-    e = 1 + (i + 1) * n + k1[None, :]
-    faces.append(np.stack([a, b, d], axis=-1).reshape(-1, 3))
-    faces.append(np.stack([b, e, d], axis=-1).reshape(-1, 3))
-    faces.append(np.column_stack([1 + (m - 1) * n + k, 1 + (m - 1) * n + k1, np.full(n, end)]))
-    return np.vstack(faces)
-
-
 def _oriented(verts: np.ndarray, faces: np.ndarray) -> trimesh.Trimesh:
     mesh = trimesh.Trimesh(vertices=verts, faces=faces, process=False)
     if mesh.volume < 0:
@@ -152,7 +135,7 @@ def _loft(rings: list[np.ndarray], zs) -> trimesh.Trimesh:
     c0 = np.append(rings[0].mean(axis=0), zs[0])
     c1 = np.append(rings[-1].mean(axis=0), zs[-1])
     verts = np.vstack([c0, ring.reshape(-1, 3), c1])
-    return _oriented(verts, _ring_faces(len(rings), n))
+    return _oriented(verts, ring_faces(len(rings), n))
 
 
 def _rbox(lo, hi, r_plan: float, r_edge: float = 0.0, k: int = 4, q: int = 3) -> trimesh.Trimesh:
@@ -225,7 +208,7 @@ def _sweep(
         + (b[:, None] * se)[:, :, None] * Nn[:, None, :]
     )
     verts = np.vstack([P[0] - ext[0] * T[0], ring.reshape(-1, 3), P[-1] + ext[1] * T[-1]])
-    return _oriented(verts, _ring_faces(N, n))
+    return _oriented(verts, ring_faces(N, n))
 
 
 def _bez_chain(start, segs, count: int = 8) -> np.ndarray:
