@@ -4,7 +4,7 @@
 
 Prints, per stage, the median over scenes: compose (table + objects + placement), settle (MuJoCo,
 including CoACD for pool meshes not yet in the cache: run twice for warm figures), render
-(ms per view and rays/s), fuse (ms per integrated frame, extraction), label (us per point), write.
+(ms per view and rays/s), noise (ms per view), fuse (ms per integrated frame, extraction), label (us per point), write.
 """
 
 from __future__ import annotations
@@ -17,13 +17,12 @@ import time
 from pathlib import Path
 
 from scene_gen.dataset.config import resolve_generate_config
-from scene_gen.dataset.runner import DatasetPaths, intrinsics_of, scene_jobs, tsdf_settings_of, write_scene
+from scene_gen.dataset.runner import DatasetPaths, SceneResult, intrinsics_of, scene_jobs, tsdf_settings_of, write_scene
 from scene_gen.fusion.labelling import label_exact
 from scene_gen.fusion.tsdf import TsdfFuser
 from scene_gen.scenes.build import build_scene
-from scene_gen.sensor.raycast import RaycastRenderer
-from scene_gen.sensor.trajectory import OrbitScan
-from toolkit.seeding import make_rng
+from scene_gen.sensor.renderer import make_renderer
+from scene_gen.sensor.scan import scan_scene
 
 
 def main() -> None:
@@ -34,9 +33,11 @@ def main() -> None:
     args = ap.parse_args()
     cfg = resolve_generate_config("vanilla", None, tuple(args.overrides))
     s = cfg.sensor
-    print(f"{os.cpu_count()} CPUs; {s.width}x{s.height}, {s.num_views} views, voxel {cfg.fusion.voxel_size * 1e3:.1f} mm")
+    k = intrinsics_of(cfg)
+    print(f"{os.cpu_count()} CPUs; {k.width}x{k.height} ({s.camera}, {s.renderer}, noise {s.noise.preset}), "
+          f"{s.num_views} views, voxel {cfg.fusion.voxel_size * 1e3:.1f} mm")
     rows: dict[str, list[float]] = {k: [] for k in (
-        "compose_s", "settle_s", "render_ms_per_view", "rays_per_s", "integrate_ms_per_frame", "extract_ms",
+        "compose_s", "settle_s", "render_ms_per_view", "rays_per_s", "noise_ms_per_view", "integrate_ms_per_frame", "extract_ms",
         "label_us_per_point", "points", "triangles", "write_s", "total_s")}
     with tempfile.TemporaryDirectory() as tmp:
         paths = DatasetPaths(Path(tmp), cfg.output.variant)
@@ -46,15 +47,15 @@ def main() -> None:
             scene = built.scene
             rows["compose_s"].append(built.seconds["compose"])
             rows["settle_s"].append(built.seconds["settle"])
-            scan = OrbitScan(s.num_views, s.distance, s.elevation_deg, s.target_spread)
-            cameras = scan.cameras(make_rng(job.seed, "cameras"), intrinsics_of(cfg), scene.table_top_height, scene.table_top_size)
-            renderer = RaycastRenderer(scene)
+            renderer = make_renderer(s.renderer, scene)
             rows["triangles"].append(int(renderer.geometry.face_offset[-1]))
-            t = time.perf_counter()
-            views = [renderer.render(c) for c in cameras]
-            render = (time.perf_counter() - t) / len(views)
+            scanned = list(scan_scene(scene, s, job.seed, renderer))
+            views = [v.measured for v in scanned]
+            cameras = tuple(v.clean.camera for v in scanned)
+            render = statistics.fmean(v.render_seconds for v in scanned)
             rows["render_ms_per_view"].append(render * 1e3)
-            rows["rays_per_s"].append(s.width * s.height / render)
+            rows["rays_per_s"].append(k.width * k.height / render)
+            rows["noise_ms_per_view"].append(statistics.fmean(v.noise_seconds for v in scanned) * 1e3)
             fuser = TsdfFuser(tsdf_settings_of(cfg))
             t = time.perf_counter()
             for v in views:
@@ -67,8 +68,6 @@ def main() -> None:
             cloud = label_exact(scene, points, cfg.labels.max_distance, geometry=renderer.geometry)
             rows["label_us_per_point"].append((time.perf_counter() - t) / max(len(cloud), 1) * 1e6)
             rows["points"].append(len(cloud))
-            from scene_gen.dataset.runner import SceneResult
-
             result = SceneResult(job=job, scene=scene, cameras=cameras, cloud=cloud, skipped=())
             rows["write_s"].append(write_scene(result, cfg, args.seed, "vanilla", paths))
             rows["total_s"].append(time.perf_counter() - t_all)

@@ -19,8 +19,17 @@ def small_cfg():
 
 
 @pytest.fixture(scope="session")
+def clean_dataset(tmp_path_factory) -> Path:
+    """3 scenes scanned without sensor noise (noise preset `ideal`): the geometry of the pipeline alone."""
+    root = tmp_path_factory.mktemp("clean_dataset")
+    cfg = resolve_generate_config("vanilla", None, SMALL + ("sensor.noise.preset=ideal",))
+    generate_dataset(root, 3, seed=11, cfg=cfg, progress=False)
+    return root
+
+
+@pytest.fixture(scope="session")
 def small_dataset(tmp_path_factory, small_cfg) -> Path:
-    """A 5-scene dataset (4 train, 1 val) written by the real pipeline."""
+    """A 5-scene dataset (4 train, 1 val) written by the real pipeline (default D435i noise)."""
     root = tmp_path_factory.mktemp("dataset")
     generate_dataset(root, 5, seed=11, cfg=small_cfg, progress=False)
     return root

@@ -11,10 +11,13 @@ from importlib import resources
 from pathlib import Path
 from typing import Any, Literal
 
+from scene_gen.sensor.config import SensorConfig, expand_sensor_presets
 from toolkit.config import (
     check,
+    config_from_dict,
+    deep_merge,
     in_range,
-    load_config,
+    merge_overrides,
     ordered_pair,
     positive,
     read_yaml_mapping,
@@ -80,19 +83,6 @@ class PhysicsConfig:
 
 
 @dataclass(frozen=True)
-class SensorConfig:
-    """Cameras of the scan: a pinhole model (D435i depth stream by default) on an orbit."""
-
-    width: int = field(default=848, metadata=in_range(16, 8192))
-    height: int = field(default=480, metadata=in_range(16, 8192))
-    hfov_deg: float = field(default=87.0, metadata=check(lambda v: 10 <= v <= 150, "an angle in [10, 150] degrees"))
-    num_views: int = field(default=8, metadata=in_range(1, 1000))
-    distance: tuple[float, float] = field(default=(0.55, 0.95), metadata=ordered_pair(0.1, 10.0))
-    elevation_deg: tuple[float, float] = field(default=(35.0, 65.0), metadata=ordered_pair(5.0, 89.0))
-    target_spread: float = field(default=0.6, metadata=in_range(0.0, 1.0))
-
-
-@dataclass(frozen=True)
 class FusionConfig:
     """TSDF fusion (Open3D VoxelBlockGrid)."""
 
@@ -153,4 +143,12 @@ def preset_data(name: str) -> dict[str, Any]:
 
 
 def resolve_generate_config(preset: str = "vanilla", path: str | Path | None = None, overrides: tuple[str, ...] = ()) -> GenerateConfig:
-    return load_config(GenerateConfig, path=path, overrides=overrides, base=preset_data(preset))
+    """Defaults <- preset <- file <- overrides; then `sensor.noise.preset` fills the noise fields not given."""
+    data = preset_data(preset)
+    if path is not None:
+        data = deep_merge(data, read_yaml_mapping(path))
+    data = expand_sensor_presets(merge_overrides(data, overrides))
+    try:
+        return config_from_dict(GenerateConfig, data)
+    except ConfigError as exc:
+        raise ConfigError(f"{exc} (from {path})" if path is not None else str(exc)) from None

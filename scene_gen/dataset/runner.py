@@ -35,8 +35,10 @@ from scene_gen.export.glb import export_glb
 from scene_gen.fusion.labelling import label_exact
 from scene_gen.fusion.tsdf import TsdfFuser, TsdfSettings
 from scene_gen.scenes.build import SceneFailed, build_scene
-from scene_gen.sensor.raycast import RaycastRenderer
-from scene_gen.sensor.trajectory import OrbitScan
+from scene_gen.sensor.noise import describe as describe_noise
+from scene_gen.sensor.renderer import make_renderer
+from scene_gen.sensor.scan import intrinsics_of as sensor_intrinsics_of
+from scene_gen.sensor.scan import scan_scene, sensor_of
 from toolkit import __version__
 from toolkit.config import config_to_dict
 from toolkit.contracts import Camera, CameraIntrinsics, LabelledCloud, Scene, save
@@ -47,10 +49,10 @@ from toolkit.io import (
     write_json_atomic,
     write_text_atomic,
 )
-from toolkit.seeding import derive_seed, make_rng
+from toolkit.seeding import derive_seed
 from toolkit.taxonomy import class_name
 
-STAGES = ("compose", "settle", "render", "fuse", "label", "write")
+STAGES = ("compose", "settle", "render", "noise", "fuse", "label", "write")
 RUN_FILE = "run.json"
 SIDECAR_VERSION = 1
 
@@ -92,11 +94,11 @@ class SceneResult:
     attempt: int = 0
     failures: tuple[str, ...] = ()
     removed: tuple[str, ...] = ()
+    tracked_cameras: tuple[Camera, ...] = ()  # the poses fusion used (== cameras without pose error)
 
 
 def intrinsics_of(cfg: GenerateConfig) -> CameraIntrinsics:
-    s = cfg.sensor
-    return CameraIntrinsics.from_fov(s.width, s.height, s.hfov_deg)
+    return sensor_intrinsics_of(cfg.sensor)
 
 
 def tsdf_settings_of(cfg: GenerateConfig) -> TsdfSettings:
@@ -111,27 +113,28 @@ def make_scene(job: SceneJob, cfg: GenerateConfig) -> SceneResult:
     scene = built.scene
     seconds: dict[str, float] = dict(built.seconds)
 
-    scan = OrbitScan(cfg.sensor.num_views, cfg.sensor.distance, cfg.sensor.elevation_deg, cfg.sensor.target_spread)
-    cameras = scan.cameras(make_rng(job.seed, "cameras"), intrinsics_of(cfg), scene.table_top_height, scene.table_top_size)
-    renderer = RaycastRenderer(scene)
+    renderer = make_renderer(cfg.sensor.renderer, scene)
     fuser = TsdfFuser(tsdf_settings_of(cfg))
-    render_s = fuse_s = 0.0
-    for camera in cameras:
-        ta = time.perf_counter()
-        view = renderer.render(camera)
+    render_s = noise_s = fuse_s = 0.0
+    cameras, tracked = [], []
+    for view in scan_scene(scene, cfg.sensor, job.seed, renderer):
+        render_s += view.render_seconds
+        noise_s += view.noise_seconds
+        cameras.append(view.clean.camera)
+        tracked.append(view.measured.camera)
         tb = time.perf_counter()
-        fuser.integrate(view)
-        render_s += tb - ta
+        fuser.integrate(view.measured)
         fuse_s += time.perf_counter() - tb
     t2 = time.perf_counter()
     points = fuser.extract()
     fuse_s += time.perf_counter() - t2
-    seconds["render"], seconds["fuse"] = render_s, fuse_s
+    seconds["render"], seconds["noise"], seconds["fuse"] = render_s, noise_s, fuse_s
 
     t3 = time.perf_counter()
     cloud = label_exact(scene, points, cfg.labels.max_distance, geometry=renderer.geometry)
     seconds["label"] = time.perf_counter() - t3
-    return SceneResult(job=job, scene=scene, cameras=cameras, cloud=cloud, skipped=built.skipped, seconds=seconds,
+    return SceneResult(job=job, scene=scene, cameras=tuple(cameras), cloud=cloud, tracked_cameras=tuple(tracked),
+                       skipped=built.skipped, seconds=seconds,
                        attempt=built.attempt, failures=built.failures,
                        removed=built.settle.removed if built.settle is not None else ())
 
@@ -211,7 +214,12 @@ def sidecar_record(result: SceneResult, cfg: GenerateConfig, run_seed: int, pres
         "attempt": result.attempt,
         "failed_attempts": list(result.failures),
         "intrinsics": None if k is None else {"width": k.width, "height": k.height, "fx": k.fx, "fy": k.fy, "cx": k.cx, "cy": k.cy},
-        "cameras": [{"name": c.name, "T_world_from_camera": _matrix(c.T_world_from_camera)} for c in result.cameras],
+        "sensor": {"camera": cfg.sensor.camera, "baseline": sensor_of(cfg.sensor).baseline,
+                   "renderer": cfg.sensor.renderer, "noise": describe_noise(cfg.sensor.noise)},
+        # T_world_from_camera: where the camera was (rendered); T_world_from_camera_tracked: the pose fusion used
+        "cameras": [{"name": c.name, "T_world_from_camera": _matrix(c.T_world_from_camera),
+                     "T_world_from_camera_tracked": _matrix(t.T_world_from_camera)}
+                    for c, t in zip(result.cameras, result.tracked_cameras or result.cameras, strict=True)],
         "points": len(cloud),
         "files": {
             "cloud": paths.cloud(job).relative_to(paths.root).as_posix(),

@@ -36,6 +36,26 @@ def _camera_frame_directions(intrinsics: CameraIntrinsics) -> tuple[np.ndarray, 
     return d.astype(np.float32), unit.astype(np.float32)
 
 
+@functools.lru_cache(maxsize=8)
+def _ray_factors(k: CameraIntrinsics) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """x = (u - cx) / fx as (1, W), y = (v - cy) / fy as (H, 1) and 1 / |(x, y, 1)| as (H, W), float32.
+
+    The unit camera-frame viewing ray of pixel (u, v) is (x, y, 1) / |(x, y, 1)|.
+    """
+    x = ((np.arange(k.width, dtype=np.float64) - k.cx) / k.fx)[None, :]
+    y = ((np.arange(k.height, dtype=np.float64) - k.cy) / k.fy)[:, None]
+    inv = 1.0 / np.sqrt(x**2 + y**2 + 1.0)
+    out = (x.astype(np.float32), y.astype(np.float32), inv.astype(np.float32))
+    for a in out:
+        a.setflags(write=False)
+    return out
+
+
+def _dot_rows(a: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """(N,) a @ v for (N, 3) a and a 3-vector v, as three multiply-adds (small matmuls are slow in numpy)."""
+    return a[:, 0] * v[0] + a[:, 1] * v[1] + a[:, 2] * v[2]
+
+
 def camera_ray_directions(camera: Camera) -> np.ndarray:
     """(H, W, 3) float32 world-frame ray directions whose camera-frame z component is 1."""
     k = camera.intrinsics
@@ -44,63 +64,68 @@ def camera_ray_directions(camera: Camera) -> np.ndarray:
 
 
 class RaycastRenderer:
-    """Renders colour, z-depth, instance/semantic ids and normals of one scene for any camera."""
+    """Renders colour, z-depth, instance/semantic ids and normals of one scene for any camera.
+
+    Per-pixel outputs are computed on whole images with lookup tables that carry one extra "miss" entry
+    (geometry id INVALID maps to it), so no pixel list is gathered or scattered.
+    """
 
     name = "raycast"
 
     def __init__(self, scene: Scene) -> None:
         self._o3d = require("open3d", "the raycast renderer")
-        self.geometry = SceneGeometry.from_scene(scene)
-        self._rs = self.geometry.raycasting_scene()
-        corners = self.geometry.face_vertex_colors()  # (F, 3, 3)
+        self.geometry = g = SceneGeometry.from_scene(scene)
+        self._rs = g.raycasting_scene()
+        n_elements = len(g.instance_ids)
+        self._miss = n_elements  # lookup index of "nothing hit"
+        self._instance_lut = np.append(g.instance_ids, IGNORE_LABEL).astype(np.int32)
+        self._semantic_lut = np.append(g.semantic_ids, IGNORE_LABEL).astype(np.int32)
+        self._face_start = np.append(g.face_offset[:-1], 0).astype(np.int64)
+        corners = g.face_vertex_colors()  # (F, 3, 3)
         # Faces whose three corners share one colour (all of them, for one-colour assets) need no
         # barycentric interpolation: a per-face lookup is several times cheaper.
         self._flat = bool(np.all(corners == corners[:, :1]))
-        self._face_rgb = np.ascontiguousarray(corners[:, 0])
+        self._face_rgb = np.ascontiguousarray(corners[:, 0]).astype(np.uint8)  # gathered as bytes, 4x less memory traffic
         self._corner_rgb = corners
 
     def render(self, camera: Camera) -> RenderedView:
-        k = camera.intrinsics
+        o3d, k = self._o3d, camera.intrinsics
         h, w = k.height, k.width
-        R = camera.T_world_from_camera[:3, :3].T.astype(np.float32)
-        d_cam, unit_cam = _camera_frame_directions(k)
-        dirs = d_cam @ R
-        rays = np.empty((h * w, 6), np.float32)
-        rays[:, :3] = camera.T_world_from_camera[:3, 3]
-        rays[:, 3:] = dirs
-        hit = self._rs.cast_rays(self._o3d.core.Tensor(rays))
+        R = camera.T_world_from_camera[:3, :3].astype(np.float32)
+        x, y, inv = _ray_factors(k)
+        rays = np.empty((h, w, 6), np.float32)
+        rays[..., :3] = camera.T_world_from_camera[:3, 3]
+        for c in range(3):  # world direction = R @ (x, y, 1), separable in rows and columns (no BLAS call)
+            rays[..., 3 + c] = x * R[c, 0] + y * R[c, 1] + R[c, 2]
+        rays = rays.reshape(-1, 6)
+        hit = self._rs.cast_rays(o3d.core.Tensor.from_numpy(rays))
         gid = hit["geometry_ids"].numpy()
         t = hit["t_hit"].numpy()
-        idx = np.flatnonzero((gid != INVALID_GEOMETRY_ID) & np.isfinite(t))  # only hit pixels are shaded
-        g = gid[idx].astype(np.int64)
+        is_hit = (gid != INVALID_GEOMETRY_ID) & np.isfinite(t)
+        g = np.where(is_hit, gid, self._miss).astype(np.intp)
 
-        depth = np.zeros(h * w, np.float32)
-        depth[idx] = t[idx]
-        instance = np.full(h * w, IGNORE_LABEL, np.int32)
-        instance[idx] = self.geometry.instance_ids[g]
-        semantic = np.full(h * w, IGNORE_LABEL, np.int32)
-        semantic[idx] = self.geometry.semantic_ids[g]
-        n_hit = hit["primitive_normals"].numpy()[idx]
-        normal = np.zeros((h * w, 3), np.float32)
-        normal[idx] = n_hit
+        depth = np.where(is_hit, t, np.float32(0.0))
+        instance = self._instance_lut[g]
+        semantic = self._semantic_lut[g]
+        normal = hit["primitive_normals"].numpy()
+        normal *= is_hit[:, None]  # Open3D leaves misses undefined
 
-        face = self.geometry.face_offset[g] + hit["primitive_ids"].numpy()[idx].astype(np.int64)
+        face = self._face_start[g] + np.where(is_hit, hit["primitive_ids"].numpy(), 0)
         if self._flat:
             albedo = self._face_rgb[face]
         else:
-            uv = hit["primitive_uvs"].numpy()[idx]
+            uv = hit["primitive_uvs"].numpy()
             bary = np.stack([1.0 - uv[:, 0] - uv[:, 1], uv[:, 0], uv[:, 1]], axis=1)
             albedo = np.einsum("nk,nkc->nc", bary, self._corner_rgb[face])
         # headlight Lambert: |cos| between the surface normal and the (unit) viewing ray
-        lambert = np.abs(np.einsum("nc,nc->n", n_hit, unit_cam[idx] @ R))
-        shade = AMBIENT + (1.0 - AMBIENT) * lambert
-        rgb = albedo * shade[:, None]
+        lambert = np.abs(_dot_rows(normal, R[:, 0]).reshape(h, w) * x + _dot_rows(normal, R[:, 1]).reshape(h, w) * y
+                         + _dot_rows(normal, R[:, 2]).reshape(h, w)) * inv
+        shade = (AMBIENT + (1.0 - AMBIENT) * lambert) * is_hit.reshape(h, w)
+        rgb = albedo.reshape(h, w, 3) * shade[..., None]
         rgb += 0.5  # round half up; albedo <= 255 and shade <= 1, so no clipping is needed
-        color = np.zeros((h * w, 3), np.uint8)
-        color[idx] = rgb.astype(np.uint8)
         return RenderedView(
             camera=camera,
-            color=color.reshape(h, w, 3),
+            color=rgb.astype(np.uint8),
             depth=depth.reshape(h, w),
             instance=instance.reshape(h, w),
             semantic=semantic.reshape(h, w),
