@@ -17,7 +17,14 @@ import time
 from pathlib import Path
 
 from scene_gen.dataset.config import resolve_generate_config
-from scene_gen.dataset.runner import DatasetPaths, SceneResult, intrinsics_of, scene_jobs, tsdf_settings_of, write_scene
+from scene_gen.dataset.runner import (
+    DatasetPaths,
+    SceneResult,
+    intrinsics_of,
+    scene_jobs,
+    tsdf_settings_of,
+    write_scene,
+)
 from scene_gen.fusion.labelling import label_exact
 from scene_gen.fusion.tsdf import TsdfFuser
 from scene_gen.scenes.build import build_scene

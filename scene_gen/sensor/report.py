@@ -107,9 +107,8 @@ def format_report(report: dict[str, Any]) -> str:
 
 def report_for(preset: str, camera: str, overrides: tuple[str, ...] = (), **kwargs) -> dict[str, Any]:
     """The report of a named noise preset (with `key=value` overrides of its fields) on a named camera."""
-    from toolkit.config import config_from_dict, merge_overrides
-
     from scene_gen.sensor.noise import expand_noise_preset
+    from toolkit.config import config_from_dict, merge_overrides
 
     data = expand_noise_preset(merge_overrides({"preset": preset}, overrides))
     return sensor_report(config_from_dict(DepthNoiseConfig, data, prefix="noise."), camera_model(camera), **kwargs)
