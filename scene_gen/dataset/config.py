@@ -11,6 +11,7 @@ from importlib import resources
 from pathlib import Path
 from typing import Any, Literal
 
+from scene_gen.fusion.density import DensityConfig
 from scene_gen.sensor.config import SensorConfig, expand_sensor_presets
 from toolkit.config import (
     check,
@@ -18,6 +19,7 @@ from toolkit.config import (
     deep_merge,
     in_range,
     merge_overrides,
+    non_negative,
     ordered_pair,
     positive,
     read_yaml_mapping,
@@ -84,21 +86,37 @@ class PhysicsConfig:
 
 @dataclass(frozen=True)
 class FusionConfig:
-    """TSDF fusion (Open3D VoxelBlockGrid)."""
+    """TSDF fusion (Open3D VoxelBlockGrid); see scene_gen/fusion/tsdf.py for each field."""
 
     voxel_size: float = field(default=0.004, metadata=check(lambda v: 0.001 <= v <= 0.05, "a voxel size in metres in [0.001, 0.05]"))
     # 2 voxels (8 mm at 4 mm voxels): wider bands let the two faces of thin walls (4-6 mm) interfere.
     trunc_voxels: float = field(default=2.0, metadata=in_range(1.0, 32.0))
-    depth_max: float = field(default=3.0, metadata=positive())
+    # 1.5 m: beyond it a D435's noise (8 mm RMS at 1.5 m, growing with z^2) exceeds two voxels and its
+    # low-frequency error no longer averages out over a scan; the table stays within it.
+    depth_max: float = field(default=1.5, metadata=positive())
     min_views: int = field(default=1, metadata=in_range(1, 1000))
+    depth_filter: Literal["bilateral", "none"] = "bilateral"
+    filter_kernel: int = field(default=5, metadata=check(lambda v: v >= 3 and v % 2 == 1, "an odd kernel size >= 3"))
+    filter_sigma: float = field(default=0.03, metadata=positive())
+    filter_spatial_sigma: float = field(default=2.0, metadata=positive())
     device: str = field(default="CPU:0", metadata=check(lambda v: v.upper().split(":")[0] in ("CPU", "CUDA"), "CPU:0 or CUDA:<n>"))
+    # a cloud with fewer points is a failed scene (recorded in failures.jsonl), never a written file
+    min_points: int = field(default=1000, metadata=in_range(1, 100_000_000))
 
 
 @dataclass(frozen=True)
 class LabelConfig:
-    """Exact labelling: points farther than max_distance (m) from every surface are left unannotated."""
+    """How fused points get their labels.
 
+    exact: the nearest ground-truth surface; points farther than max_distance (m) from every surface are
+        left unannotated. realistic: votes of the views' instance masks (scene_gen.fusion.labelling.
+        label_from_masks), with depth tolerance vote_tolerance + vote_tolerance_z2 * z^2 (m).
+    """
+
+    method: Literal["exact", "realistic"] = "exact"
     max_distance: float = field(default=0.01, metadata=positive())
+    vote_tolerance: float = field(default=0.01, metadata=positive())
+    vote_tolerance_z2: float = field(default=0.012, metadata=non_negative())
 
 
 @dataclass(frozen=True)
@@ -116,6 +134,9 @@ class OutputConfig:
 
     variant: str = field(default="vanilla", metadata=check(lambda v: v.replace("_", "").isalnum(), "a plain name like vanilla"))
     write_gt_meshes: bool = True
+    # sidecar quality.json per scene (accuracy, completeness, realistic-vs-exact labels, points per instance);
+    # it costs about a second per scene (a second labelling and surface sampling), so it is opt-in
+    quality_report: bool = False
 
 
 @dataclass(frozen=True)
@@ -125,6 +146,7 @@ class GenerateConfig:
     sensor: SensorConfig = SensorConfig()
     fusion: FusionConfig = FusionConfig()
     labels: LabelConfig = LabelConfig()
+    density: DensityConfig = DensityConfig()
     split: SplitConfig = SplitConfig()
     output: OutputConfig = OutputConfig()
 

@@ -32,7 +32,9 @@ import numpy as np
 from loaders.toscene import split_line, variant_folder, write_class_means, write_scene_file, write_split_list
 from scene_gen.dataset.config import GenerateConfig
 from scene_gen.export.glb import export_glb
-from scene_gen.fusion.labelling import label_exact
+from scene_gen.fusion.density import resample_density
+from scene_gen.fusion.labelling import label_exact, label_from_masks
+from scene_gen.fusion.quality import cloud_quality
 from scene_gen.fusion.tsdf import TsdfFuser, TsdfSettings
 from scene_gen.scenes.build import SceneFailed, build_scene
 from scene_gen.sensor.noise import describe as describe_noise
@@ -95,6 +97,7 @@ class SceneResult:
     failures: tuple[str, ...] = ()
     removed: tuple[str, ...] = ()
     tracked_cameras: tuple[Camera, ...] = ()  # the poses fusion used (== cameras without pose error)
+    quality: dict[str, Any] | None = None  # CloudQuality.as_dict() when output.quality_report is on
 
 
 def intrinsics_of(cfg: GenerateConfig) -> CameraIntrinsics:
@@ -104,7 +107,16 @@ def intrinsics_of(cfg: GenerateConfig) -> CameraIntrinsics:
 def tsdf_settings_of(cfg: GenerateConfig) -> TsdfSettings:
     f = cfg.fusion
     return TsdfSettings(voxel_size=f.voxel_size, trunc_voxels=f.trunc_voxels, depth_max=f.depth_max,
-                        min_views=f.min_views, device=f.device)
+                        min_views=f.min_views, device=f.device, depth_filter=f.depth_filter,
+                        filter_kernel=f.filter_kernel, filter_sigma=f.filter_sigma,
+                        filter_spatial_sigma=f.filter_spatial_sigma)
+
+
+def label_points(scene: Scene, points, views, cfg: GenerateConfig, geometry) -> LabelledCloud:
+    """Labels of the fused points by the configured method (views: the measured views, for mask votes)."""
+    if cfg.labels.method == "realistic":
+        return label_from_masks(points, views, cfg.labels.vote_tolerance, cfg.labels.vote_tolerance_z2)
+    return label_exact(scene, points, cfg.labels.max_distance, geometry=geometry)
 
 
 def make_scene(job: SceneJob, cfg: GenerateConfig) -> SceneResult:
@@ -117,11 +129,18 @@ def make_scene(job: SceneJob, cfg: GenerateConfig) -> SceneResult:
     fuser = TsdfFuser(tsdf_settings_of(cfg))
     render_s = noise_s = fuse_s = 0.0
     cameras, tracked = [], []
+    keep_views = cfg.labels.method == "realistic" or cfg.output.quality_report
+    measured, clean = [], []
+    views_with_depth = 0
     for view in scan_scene(scene, cfg.sensor, job.seed, renderer):
+        views_with_depth += bool(np.any(view.measured.depth > 0))
         render_s += view.render_seconds
         noise_s += view.noise_seconds
         cameras.append(view.clean.camera)
         tracked.append(view.measured.camera)
+        if keep_views:
+            measured.append(view.measured)
+            clean.append(view.clean)
         tb = time.perf_counter()
         fuser.integrate(view.measured)
         fuse_s += time.perf_counter() - tb
@@ -129,12 +148,24 @@ def make_scene(job: SceneJob, cfg: GenerateConfig) -> SceneResult:
     points = fuser.extract()
     fuse_s += time.perf_counter() - t2
     seconds["render"], seconds["noise"], seconds["fuse"] = render_s, noise_s, fuse_s
+    if len(points.xyz) < cfg.fusion.min_points:
+        raise SceneFailed(job.scene_id, [f"fusion gave {len(points.xyz)} points (< fusion.min_points = "
+                                         f"{cfg.fusion.min_points}); views with valid depth: "
+                                         f"{views_with_depth} of {len(cameras)}"])
 
     t3 = time.perf_counter()
-    cloud = label_exact(scene, points, cfg.labels.max_distance, geometry=renderer.geometry)
+    cloud = label_points(scene, points, measured, cfg, renderer.geometry)
+    quality = None
+    if cfg.output.quality_report:
+        exact = cloud if cfg.labels.method == "exact" else label_exact(scene, points, cfg.labels.max_distance, renderer.geometry)
+        realistic = cloud if cfg.labels.method == "realistic" else label_from_masks(
+            points, measured, cfg.labels.vote_tolerance, cfg.labels.vote_tolerance_z2)
+        quality = cloud_quality(exact, renderer.geometry, clean, depth_max=cfg.fusion.depth_max,
+                                realistic=realistic, seed=job.seed).as_dict()
+    cloud = resample_density(cloud, cfg.density, job.seed)
     seconds["label"] = time.perf_counter() - t3
     return SceneResult(job=job, scene=scene, cameras=tuple(cameras), cloud=cloud, tracked_cameras=tuple(tracked),
-                       skipped=built.skipped, seconds=seconds,
+                       quality=quality, skipped=built.skipped, seconds=seconds,
                        attempt=built.attempt, failures=built.failures,
                        removed=built.settle.removed if built.settle is not None else ())
 
@@ -225,6 +256,8 @@ def sidecar_record(result: SceneResult, cfg: GenerateConfig, run_seed: int, pres
             "cloud": paths.cloud(job).relative_to(paths.root).as_posix(),
             "scene": (paths.sidecar(job) / "scene.npz").relative_to(paths.root).as_posix(),
             "gt_meshes": (paths.sidecar(job) / "gt_meshes.glb").relative_to(paths.root).as_posix(),
+            **({"quality": (paths.sidecar(job) / "quality.json").relative_to(paths.root).as_posix()}
+               if result.quality is not None else {}),
         },
     }
 
@@ -241,6 +274,8 @@ def write_scene(result: SceneResult, cfg: GenerateConfig, run_seed: int, preset:
     save(result.scene, side / "scene.npz")
     if cfg.output.write_gt_meshes:
         export_glb(result.scene, side / "gt_meshes.glb")
+    if result.quality is not None:
+        write_json_atomic(side / "quality.json", result.quality)
     write_json_atomic(paths.done_marker(job), sidecar_record(result, cfg, run_seed, preset, paths))
     return time.perf_counter() - t0
 

@@ -31,6 +31,13 @@ class TsdfSettings:
         observation adds weight 1; Open3D keeps voxels whose weight exceeds its threshold).
     block_count: initial hash-map capacity in 16^3-voxel blocks (grows when needed).
     device: Open3D device string, "CPU:0" or "CUDA:0".
+    depth_filter: "bilateral" smooths each depth image before integration, edge-preserving, in inverse
+        depth (the disparity domain, where stereo noise is uniform), like the RealSense SDK's spatial
+        filter; "none" integrates the depth as given.
+    filter_kernel: bilateral window in pixels (odd).
+    filter_sigma: value sigma of the bilateral filter in inverse depth, 1/m (0.03 is about 0.65 px of
+        D435 disparity at 848x480: steps larger than a few sigma, i.e. real edges, are kept).
+    filter_spatial_sigma: spatial sigma in pixels.
     """
 
     voxel_size: float = 0.004
@@ -39,6 +46,10 @@ class TsdfSettings:
     min_views: int = 1
     block_count: int = 12_000
     device: str = "CPU:0"
+    depth_filter: str = "bilateral"
+    filter_kernel: int = 5
+    filter_sigma: float = 0.03
+    filter_spatial_sigma: float = 2.0
 
     def __post_init__(self) -> None:
         for name in ("voxel_size", "trunc_voxels", "depth_max"):
@@ -48,6 +59,10 @@ class TsdfSettings:
             object.__setattr__(self, name, value)
         if int(self.min_views) < 1:
             raise ContractError(f"TsdfSettings.min_views must be >= 1, got {self.min_views}")
+        if self.depth_filter not in ("bilateral", "none"):
+            raise ContractError(f"TsdfSettings.depth_filter must be bilateral or none, got {self.depth_filter!r}")
+        if self.filter_kernel < 3 or self.filter_kernel % 2 == 0:
+            raise ContractError(f"TsdfSettings.filter_kernel must be an odd number >= 3, got {self.filter_kernel}")
 
 
 @dataclass(frozen=True, eq=False)
@@ -101,18 +116,39 @@ class TsdfFuser:
         self._T_world_from_fusion = np.eye(4)
         self._T_world_from_fusion[:3, 3] = -self._offset
 
-    def integrate(self, view: RenderedView) -> None:
+    def filtered_depth(self, depth: np.ndarray) -> np.ndarray:
+        """(H, W) float32 depth after the configured pre-filter (0 stays invalid)."""
+        s = self.settings
+        if s.depth_filter == "none":
+            return depth
+        o3d = self._o3d
+        valid = depth > 0
+        inv = np.zeros(depth.shape, np.float32)
+        np.divide(np.float32(1.0), depth, out=inv, where=valid)
+        out = o3d.t.geometry.Image(o3d.core.Tensor(inv)).filter_bilateral(
+            s.filter_kernel, s.filter_sigma, s.filter_spatial_sigma).as_tensor().numpy().reshape(depth.shape)
+        # an invalid pixel's neighbours have ~0 weight against its value 0, and vice versa: holes stay holes
+        z = np.zeros(depth.shape, np.float32)
+        np.divide(np.float32(1.0), out, out=z, where=valid & (out > 0))
+        return z
+
+    def integrate(self, view: RenderedView) -> bool:
+        """Integrate one view; False (and nothing done) when it has no depth in (0, depth_max)."""
         if not np.any(view.depth > 0):
-            return  # nothing measured: integrating would only allocate nothing
+            return False  # nothing measured
+        filtered = self.filtered_depth(view.depth)
+        if not np.any((filtered > 0) & (filtered < np.float32(self.settings.depth_max))):
+            return False  # nothing in range: Open3D would touch no block (and raise)
         o3d, o3c = self._o3d, self._o3d.core
         s = self.settings
-        depth = o3d.t.geometry.Image(o3c.Tensor(view.depth, device=self._device))
+        depth = o3d.t.geometry.Image(o3c.Tensor(filtered, device=self._device))
         color = o3d.t.geometry.Image(o3c.Tensor(view.color.astype(np.float32) / 255.0, device=self._device))
         intrinsic = o3c.Tensor(open3d_intrinsic_matrix(view.camera.intrinsics.K), o3c.float64)
         extrinsic = o3c.Tensor(view.camera.T_camera_from_world @ self._T_world_from_fusion, o3c.float64)
         blocks = self._grid.compute_unique_block_coordinates(depth, intrinsic, extrinsic, 1.0, s.depth_max)
         self._grid.integrate(blocks, depth, color, intrinsic, extrinsic, 1.0, s.depth_max, s.trunc_voxels)
         self.num_integrated += 1
+        return True
 
     def extract(self) -> FusedPoints:
         if self.num_integrated == 0:

@@ -171,7 +171,8 @@ def test_voxel_size_override_changes_density(tmp_path, small_cfg, small_dataset,
     out = tmp_path / "coarse"
     generate_dataset(out, 1, seed=11, cfg=cfg, progress=False)
     with np.load(out / "TO-vanilla/train/id0.npz") as z, np.load(small_dataset / "TO-vanilla/train/id0.npz") as fine:
-        ratio = len(fine["xyz"]) / len(z["xyz"])
+        # object points keep the fusion's resolution (the background is resampled to density.background_voxel)
+        ratio = np.sum(fine["instance_label"] > 0) / np.sum(z["instance_label"] > 0)
     assert 1.6 < ratio < 3.2, ratio  # surface samples scale like 1 / voxel^2 (1.5^2 = 2.25)
 
 
