@@ -18,7 +18,7 @@ def _run_generate(args: argparse.Namespace) -> int:
     cfg = resolve_generate_config(args.preset, args.config, tuple(args.overrides))
     summary = generate_dataset(args.out, args.num_scenes, args.seed, cfg, preset=args.preset,
                                overwrite=args.overwrite, progress=None if not args.quiet else False,
-                               workers=args.workers)
+                               workers=args.workers, ray=args.ray)
     if not args.quiet:
         print(summary.table(), file=sys.stderr)
     print(f"wrote {args.out}")
@@ -38,6 +38,9 @@ def register_generate(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--preset", default="vanilla", help="preset name (default vanilla)")
     p.add_argument("--config", default=None, help="YAML file of settings applied over the preset")
     p.add_argument("--workers", type=int, default=1, help="worker processes (default 1); output is the same for any count")
+    p.add_argument("--ray", nargs="?", const=True, default=False, metavar="ADDRESS",
+                   help="run one Ray task per scene: alone, on a local Ray cluster of --workers CPUs; with ADDRESS "
+                   "('auto', 'ray://host:10001') on that cluster, whose workers must share --out (extra `distributed`)")
     p.add_argument("--overwrite", action="store_true", help="delete this run's earlier output in --out first")
     p.add_argument("--quiet", action="store_true", help="no progress bar or summary")
     p.add_argument("overrides", nargs="*", metavar="KEY=VALUE", help="dotted config overrides")

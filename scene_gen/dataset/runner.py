@@ -9,7 +9,10 @@ Output layout under the dataset root DIR (variant "vanilla" shown):
     DIR/sidecar/TO-vanilla/id<N>/scene.json       scene description, cameras, seeds, config (human-readable)
     DIR/sidecar/TO-vanilla/id<N>/scene.npz        the full Scene contract (meshes included), `toolkit.contracts.load`
     DIR/sidecar/TO-vanilla/id<N>/gt_meshes.glb    ground-truth meshes in the world frame, one node per element
-    DIR/failures.jsonl                            scenes whose every attempt failed the physics check, and why
+    DIR/sidecar/TO-vanilla/id<N>/timing.json      per-stage seconds (a run log: the only file that differs between runs)
+    DIR/manifest.jsonl                            per scene: seed, split, status, sha256 of its files, seconds
+    DIR/failures.jsonl                            scenes whose every attempt failed, and why
+    DIR/dataset_card.json, DIR/README.md          counts, class histograms, settings, versions, license
 
 A scene is finished once its `scene.json` exists (it is written last); a rerun skips finished
 scenes, so an interrupted run resumes. Scene k's seed is derive_seed(run seed, "scene", k).
@@ -30,6 +33,18 @@ from typing import Any
 import numpy as np
 
 from loaders.toscene import split_line, variant_folder, write_class_means, write_scene_file, write_split_list
+from scene_gen.dataset.backends import outcomes
+from scene_gen.dataset.bookkeeping import (
+    CARD_JSON,
+    CARD_README,
+    FAILURES,
+    MANIFEST,
+    TIMING,
+    dataset_card,
+    reason_kind,
+    write_card,
+    write_records,
+)
 from scene_gen.dataset.config import GenerateConfig
 from scene_gen.export.glb import export_glb
 from scene_gen.fusion.density import resample_density
@@ -49,7 +64,6 @@ from toolkit.io import (
     ensure_writable_dir,
     remove_stale_temporaries,
     write_json_atomic,
-    write_text_atomic,
 )
 from toolkit.seeding import derive_seed
 from toolkit.taxonomy import class_name
@@ -199,7 +213,8 @@ class DatasetPaths:
 
     def owned(self) -> list[Path]:
         """What a run owns under the root (removed by --overwrite)."""
-        return [self.root / RUN_FILE, self.root / self.folder, self.root / "meta_data", self.root / "sidecar"]
+        return [self.root / RUN_FILE, self.root / self.folder, self.root / "meta_data", self.root / "sidecar",
+                *(self.root / name for name in (MANIFEST, FAILURES, CARD_JSON, CARD_README))]
 
 
 # ----------------------------------------------------------------------------------------- writing
@@ -255,7 +270,8 @@ def sidecar_record(result: SceneResult, cfg: GenerateConfig, run_seed: int, pres
         "files": {
             "cloud": paths.cloud(job).relative_to(paths.root).as_posix(),
             "scene": (paths.sidecar(job) / "scene.npz").relative_to(paths.root).as_posix(),
-            "gt_meshes": (paths.sidecar(job) / "gt_meshes.glb").relative_to(paths.root).as_posix(),
+            **({"gt_meshes": (paths.sidecar(job) / "gt_meshes.glb").relative_to(paths.root).as_posix()}
+               if cfg.output.write_gt_meshes else {}),
             **({"quality": (paths.sidecar(job) / "quality.json").relative_to(paths.root).as_posix()}
                if result.quality is not None else {}),
         },
@@ -276,6 +292,8 @@ def write_scene(result: SceneResult, cfg: GenerateConfig, run_seed: int, preset:
         export_glb(result.scene, side / "gt_meshes.glb")
     if result.quality is not None:
         write_json_atomic(side / "quality.json", result.quality)
+    seconds = {**result.seconds, "write": time.perf_counter() - t0}
+    write_json_atomic(side / TIMING, {k: round(v, 4) for k, v in seconds.items()})  # run log, not data
     write_json_atomic(paths.done_marker(job), sidecar_record(result, cfg, run_seed, preset, paths))
     return time.perf_counter() - t0
 
@@ -309,18 +327,24 @@ class RunSummary:
     objects: int = 0
     seconds: dict[str, float] = field(default_factory=lambda: dict.fromkeys(STAGES, 0.0))
     wall_seconds: float = 0.0
+    failure_kinds: dict[str, int] = field(default_factory=dict)
+    peak_rss_mb: float = 0.0
 
     def table(self) -> str:
         total = sum(self.seconds.values()) or 1.0
+        rate = f" ({3600 * self.written / self.wall_seconds:.0f} scenes/hour, {self.wall_seconds / self.written:.2f} s/scene)" \
+            if self.written and self.wall_seconds else ""
         lines = [
             f"scenes written: {self.written}, already done (skipped): {self.skipped_existing}, failed: {self.failed}"
             + (" (reasons in failures.jsonl)" if self.failed else ""),
             f"objects: {self.objects}, points: {self.points}",
-            f"wall time: {self.wall_seconds:.1f} s"
-            + (f" ({3600 * self.written / self.wall_seconds:.0f} scenes/hour)" if self.written and self.wall_seconds else ""),
-            "stage     seconds   share",
+            f"wall time: {self.wall_seconds:.1f} s{rate}" + (f", peak memory {self.peak_rss_mb:.0f} MB" if self.peak_rss_mb else ""),
+            "stage     seconds   share   (summed over workers)",
         ]
         lines += [f"{s:<9} {self.seconds[s]:>7.2f}  {100 * self.seconds[s] / total:>5.1f} %" for s in STAGES]
+        if self.failure_kinds:
+            lines.append("failures by reason:")
+            lines += [f"  {n:>4}  {kind}" for kind, n in sorted(self.failure_kinds.items(), key=lambda kv: -kv[1])]
         return "\n".join(lines)
 
 
@@ -385,23 +409,10 @@ def run_job(job: SceneJob, cfg: GenerateConfig, run_seed: int, preset: str, root
     return JobOutcome(job.scene_id, job.seed, seconds, len(result.cloud), len(result.scene.objects))
 
 
-def _outcomes(todo: list[SceneJob], cfg: GenerateConfig, seed: int, preset: str, root: Path, workers: int):
-    """Outcomes as scenes finish: in this process for one worker, else in a pool of spawned processes.
+def _peak_rss_mb() -> float:
+    import resource
 
-    Every scene's files depend only on its job, so the dataset is the same bytes for any worker count.
-    """
-    if workers <= 1 or len(todo) <= 1:
-        for job in todo:
-            yield run_job(job, cfg, seed, preset, root)
-        return
-    import multiprocessing as mp
-    from concurrent.futures import ProcessPoolExecutor, as_completed
-
-    # spawn, not fork: Open3D's and Embree's thread pools do not survive a fork
-    with ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("spawn")) as pool:
-        futures = [pool.submit(run_job, job, cfg, seed, preset, root) for job in todo]
-        for future in as_completed(futures):
-            yield future.result()
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
 
 
 def generate_dataset(
@@ -413,8 +424,15 @@ def generate_dataset(
     overwrite: bool = False,
     progress: bool | None = None,
     workers: int = 1,
+    ray: bool | str = False,
 ) -> RunSummary:
-    """Make `num_scenes` scenes under `out` with `workers` processes; resumes a run with the same settings."""
+    """Make `num_scenes` scenes under `out`; resumes a run with the same settings.
+
+    workers: processes of the local pool (1 = this process). ray: False for the local pool, True for a
+    local Ray cluster of `workers` CPUs, or a Ray address ("auto", "ray://host:10001").
+    A write failure (disk full, read-only folder) stops the run with an OutputError after recording the
+    scenes finished so far; rerunning the same command completes it.
+    """
     from tqdm import tqdm
 
     root = Path(out)
@@ -423,27 +441,42 @@ def generate_dataset(
     prepare_output(root, record, paths, overwrite)
     jobs = scene_jobs(num_scenes, seed, cfg)
     summary = RunSummary()
-    failures: list[dict[str, Any]] = []
+    failures: dict[str, list[str]] = {}
     start = time.perf_counter()
     todo = [job for job in jobs if not paths.done_marker(job).exists()]
     summary.skipped_existing = len(jobs) - len(todo)
     bar = tqdm(total=len(jobs), initial=summary.skipped_existing, desc="scenes", unit="scene",
                disable=(not progress) if progress is not None else None, file=sys.stderr)
-    for outcome in _outcomes(todo, cfg, seed, preset, root, workers):
-        bar.update(1)
-        if outcome.failure is not None:
-            failures.append({"scene_id": outcome.scene_id, "seed": outcome.seed, "reasons": list(outcome.failure)})
-            continue
-        for stage, s in outcome.seconds.items():
-            summary.seconds[stage] += s
-        summary.written += 1
-        summary.points += outcome.points
-        summary.objects += outcome.objects
-        bar.set_postfix(points=outcome.points, objects=outcome.objects)
-    bar.close()
-    finalize(paths, jobs, cfg)
-    failures.sort(key=lambda f: int(f["scene_id"][2:]))
-    write_text_atomic(root / "failures.jsonl", "".join(json.dumps(f, sort_keys=True) + "\n" for f in failures))
+    stopped: OutputError | None = None
+    try:
+        for outcome in outcomes(run_job, todo, (cfg, seed, preset, root), workers, ray):
+            bar.update(1)
+            if outcome.failure is not None:
+                failures[outcome.scene_id] = list(outcome.failure)
+                kind = reason_kind(outcome.failure[-1])
+                summary.failure_kinds[kind] = summary.failure_kinds.get(kind, 0) + 1
+                continue
+            for stage, sec in outcome.seconds.items():
+                summary.seconds[stage] += sec
+            summary.written += 1
+            summary.points += outcome.points
+            summary.objects += outcome.objects
+            bar.set_postfix(points=outcome.points, objects=outcome.objects)
+    except OutputError as exc:
+        stopped = exc
+    finally:
+        bar.close()
+    try:
+        finalize(paths, jobs, cfg)
+        write_records(root, paths, jobs, failures)
+        write_card(root, dataset_card(root, paths, jobs, record, _versions()))
+    except OutputError as exc:
+        stopped = stopped or exc
+    if stopped is not None:
+        done = sum(paths.done_marker(j).exists() for j in jobs)
+        raise OutputError(f"run stopped: {stopped} ({done} of {len(jobs)} scenes are finished and intact; "
+                          "free space or fix the folder, then rerun the same command to complete it)") from stopped
     summary.failed = len(failures)
     summary.wall_seconds = time.perf_counter() - start
+    summary.peak_rss_mb = _peak_rss_mb()
     return summary

@@ -1,0 +1,141 @@
+"""A run's records: per-scene timing, manifest.jsonl, failures.jsonl and the dataset card.
+
+Everything here is rebuilt from the files on disk at the end of every run (and of every resumed run),
+so it does not matter how the scenes were split between processes or runs:
+
+    DIR/manifest.jsonl      one line per requested scene, by index: scene id, seed, split, status
+                            ("done" / "failed"), sha256 of each of its files, points, objects, attempt,
+                            and per-stage seconds (the only content that differs between runs)
+    DIR/failures.jsonl      the failed scenes and why (every attempt's reason)
+    DIR/dataset_card.json   counts, class histograms (objects and points), settings and versions
+    DIR/README.md           the same card for people
+
+Per-scene seconds live in the scene's sidecar `timing.json`, written before its done marker.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import re
+from collections import Counter
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from toolkit.io import write_json_atomic, write_text_atomic
+from toolkit.taxonomy import class_name
+
+MANIFEST = "manifest.jsonl"
+FAILURES = "failures.jsonl"
+CARD_JSON = "dataset_card.json"
+CARD_README = "README.md"
+TIMING = "timing.json"
+
+
+def sha256_of(path: Path) -> str:
+    h = hashlib.sha256()
+    with open(path, "rb") as f:
+        for chunk in iter(lambda: f.read(1 << 20), b""):
+            h.update(chunk)
+    return h.hexdigest()
+
+
+def reason_kind(reason: str) -> str:
+    """A short, number-free key for grouping failure reasons ("fusion gave N points ..." -> "fusion gave points")."""
+    head = reason.split(";")[0].split(":")[0]
+    words = [w for w in re.sub(r"[-+]?\d[\d.e-]*", " ", head).split() if w]
+    return " ".join(words[:6]) or "unknown"
+
+
+def scene_entry(root: Path, job, record: dict[str, Any], timing: dict[str, float] | None) -> dict[str, Any]:
+    files = {name: {"path": rel, "sha256": sha256_of(root / rel)} for name, rel in sorted(record["files"].items())}
+    return {
+        "scene_id": job.scene_id, "index": job.index, "seed": job.seed, "split": job.split, "status": "done",
+        "points": record["points"], "objects": len(record["objects"]), "attempt": record["attempt"],
+        "files": files,
+        "seconds": timing or {},
+    }
+
+
+def write_records(root: Path, paths, jobs, failures: dict[str, list[str]]) -> list[dict[str, Any]]:
+    """manifest.jsonl and failures.jsonl from the done markers and this run's failures; returns the manifest."""
+    manifest, failed = [], []
+    for job in jobs:
+        marker = paths.done_marker(job)
+        if marker.exists():
+            record = json.loads(marker.read_text())
+            timing_path = marker.parent / TIMING
+            timing = json.loads(timing_path.read_text()) if timing_path.exists() else None
+            manifest.append(scene_entry(root, job, record, timing))
+        elif job.scene_id in failures:
+            reasons = failures[job.scene_id]
+            failed.append({"scene_id": job.scene_id, "seed": job.seed, "reasons": reasons})
+            manifest.append({"scene_id": job.scene_id, "index": job.index, "seed": job.seed, "split": job.split,
+                             "status": "failed", "reasons": reasons})
+    write_text_atomic(root / MANIFEST, "".join(json.dumps(m, sort_keys=True) + "\n" for m in manifest))
+    write_text_atomic(root / FAILURES, "".join(json.dumps(f, sort_keys=True) + "\n" for f in failed))
+    return manifest
+
+
+def dataset_card(root: Path, paths, jobs, run_record: dict[str, Any], versions: dict[str, str]) -> dict[str, Any]:
+    """Counts and class histograms of the finished scenes (read from their files)."""
+    splits: Counter[str] = Counter()
+    objects: Counter[str] = Counter()
+    points: Counter[str] = Counter()
+    per_scene: list[int] = []
+    for job in jobs:
+        marker = paths.done_marker(job)
+        if not marker.exists():
+            continue
+        record = json.loads(marker.read_text())
+        splits[job.split] += 1
+        objects.update(o["class_name"] for o in record["objects"])
+        with np.load(paths.cloud(job), allow_pickle=False) as npz:
+            ids, counts = np.unique(npz["semantic_label"], return_counts=True)
+        for i, c in zip(ids.tolist(), counts.tolist(), strict=True):
+            points[class_name(int(i)) if i > 0 else "unannotated"] += c
+        per_scene.append(record["points"])
+    cfg = run_record["config"]
+    return {
+        "format": "tabletop.dataset_card", "version": 1,
+        "name": f"TO-{cfg['output']['variant']} (synthetic, tabletop-toolkit)",
+        "preset": run_record["preset"], "seed": run_record["seed"],
+        "scenes_requested": run_record["num_scenes"],
+        "scenes": {"train": splits.get("train", 0), "val": splits.get("val", 0),
+                   "failed": run_record["num_scenes"] - sum(splits.values())},
+        "objects": sum(objects.values()), "points": sum(per_scene),
+        "points_per_scene": ({"min": min(per_scene), "median": float(np.median(per_scene)), "max": max(per_scene)}
+                             if per_scene else None),
+        "class_histogram": {"objects": dict(sorted(objects.items())), "points": dict(sorted(points.items()))},
+        "sensor": {"camera": cfg["sensor"]["camera"], "noise": cfg["sensor"]["noise"]["preset"],
+                   "views": cfg["sensor"]["num_views"], "trajectory": cfg["sensor"]["trajectory"]},
+        "fusion": {"voxel_size": cfg["fusion"]["voxel_size"], "labels": cfg["labels"]["method"]},
+        "format_notes": "TO-Scene layout: TO-<variant>/<split>/id<N>.npz with xyz, color, semantic_label, "
+                        "instance_label, bbox; meta_data/ split lists and class means; sidecar/ scene descriptions.",
+        "license": "Generated data: CC BY 4.0. Meshes from YCB (if used): CC BY 4.0, Calli et al.",
+        "versions": versions,
+    }
+
+
+def card_readme(card: dict[str, Any]) -> str:
+    s = card["scenes"]
+    lines = [f"# {card['name']}", "",
+             f"Made by `tabletop generate --preset {card['preset']} --seed {card['seed']} --num-scenes "
+             f"{card['scenes_requested']}` (tabletop-toolkit {card['versions'].get('tabletop-toolkit', '?')}).", "",
+             f"- scenes: {s['train']} train, {s['val']} val, {s['failed']} failed (see failures.jsonl)",
+             f"- objects: {card['objects']}, points: {card['points']:,}",
+             f"- sensor: {card['sensor']['camera']}, noise {card['sensor']['noise']}, {card['sensor']['views']} views "
+             f"({card['sensor']['trajectory']}); fusion voxel {card['fusion']['voxel_size']} m, {card['fusion']['labels']} labels",
+             "", "| class | objects | points |", "|---|---:|---:|"]
+    pts = card["class_histogram"]["points"]
+    for name, n in card["class_histogram"]["objects"].items():
+        lines.append(f"| {name} | {n} | {pts.get(name, 0):,} |")
+    lines += ["", card["format_notes"], "", f"License: {card['license']}", ""]
+    return "\n".join(lines)
+
+
+def write_card(root: Path, card: dict[str, Any]) -> None:
+    write_json_atomic(root / CARD_JSON, card)
+    write_text_atomic(root / CARD_README, card_readme(card))
