@@ -103,7 +103,7 @@ def dataset_card(root: Path, paths, jobs, run_record: dict[str, Any], versions: 
         "name": f"TO-{cfg['output']['variant']} (synthetic, tabletop-toolkit)",
         "preset": run_record["preset"], "seed": run_record["seed"],
         "scenes_requested": run_record["num_scenes"],
-        "scenes": {"train": splits.get("train", 0), "val": splits.get("val", 0),
+        "scenes": {"train": splits.get("train", 0), "val": splits.get("val", 0), "test": splits.get("test", 0),
                    "failed": run_record["num_scenes"] - sum(splits.values())},
         "objects": sum(objects.values()), "points": sum(per_scene),
         "points_per_scene": ({"min": min(per_scene), "median": float(np.median(per_scene)), "max": max(per_scene)}
@@ -124,7 +124,7 @@ def card_readme(card: dict[str, Any]) -> str:
     lines = [f"# {card['name']}", "",
              f"Made by `tabletop generate --preset {card['preset']} --seed {card['seed']} --num-scenes "
              f"{card['scenes_requested']}` (tabletop-toolkit {card['versions'].get('tabletop-toolkit', '?')}).", "",
-             f"- scenes: {s['train']} train, {s['val']} val, {s['failed']} failed (see failures.jsonl)",
+             f"- scenes: {s['train']} train, {s['val']} val, {s['test']} test, {s['failed']} failed (see failures.jsonl)",
              f"- objects: {card['objects']}, points: {card['points']:,}",
              f"- sensor: {card['sensor']['camera']}, noise {card['sensor']['noise']}, {card['sensor']['views']} views "
              f"({card['sensor']['trajectory']}); fusion voxel {card['fusion']['voxel_size']} m, {card['fusion']['labels']} labels",

@@ -121,11 +121,13 @@ class LabelConfig:
 
 @dataclass(frozen=True)
 class SplitConfig:
-    """Train/val assignment by table: every `val_every`-th table (0-based index k with k % val_every
-    == val_every - 1) goes to val, so a table never appears in both and the assignment of scene k does
-    not depend on how many scenes the run makes. 0 puts everything in train."""
+    """Train/val/test assignment by table (TO-Scene splits by ScanNet scan, i.e. by table): every
+    `test_every`-th table (0-based index k with k % test_every == test_every - 1) goes to test, else every
+    `val_every`-th to val, so a table never appears in two splits and the assignment of scene k does not
+    depend on how many scenes the run makes. 0 turns a split off (everything else is train)."""
 
     val_every: int = field(default=5, metadata=in_range(0, 1_000_000))
+    test_every: int = field(default=0, metadata=in_range(0, 1_000_000))
 
 
 @dataclass(frozen=True)

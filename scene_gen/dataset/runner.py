@@ -89,10 +89,13 @@ class SceneJob:
 
 def scene_jobs(num_scenes: int, run_seed: int, cfg: GenerateConfig) -> list[SceneJob]:
     """Jobs for scenes 0..num_scenes-1; each scene stands on its own table (table index = scene index)."""
-    every = cfg.split.val_every
+    every, test_every = cfg.split.val_every, cfg.split.test_every
     jobs = []
     for k in range(num_scenes):
-        split = "val" if every > 0 and k % every == every - 1 else "train"
+        if test_every > 0 and k % test_every == test_every - 1:
+            split = "test"
+        else:
+            split = "val" if every > 0 and k % every == every - 1 else "train"
         jobs.append(SceneJob(index=k, seed=derive_seed(run_seed, "scene", k), table_index=k, split=split))
     return jobs
 
@@ -310,7 +313,7 @@ def finalize(paths: DatasetPaths, jobs: list[SceneJob], cfg: GenerateConfig) -> 
             with np.load(paths.cloud(job), allow_pickle=False) as npz:
                 for row in npz["bbox"]:
                     sizes[int(row[6])].append(row[3:6].astype(np.float64))
-    for split in ("train", "val"):
+    for split in ("train", "val", "test") if cfg.split.test_every > 0 else ("train", "val"):
         write_split_list(paths.split_list(split), by_split.get(split, []))
     write_class_means(paths.means(), sizes)
 

@@ -10,8 +10,8 @@ depth comes from the disparity d = fx * B / z between the two. In order:
    every foreground edge, f*B*(1/z_fg - 1/z_bg) pixels wide, and the left invalid band (u - d < 0).
 2. Lateral jitter: each pixel reads the depth of a neighbour displaced by Gaussian pixel noise.
 3. Disparity noise: Gaussian with sigma = `subpixel` px, of which a share `correlated_share` of the
-   variance is drawn on a grid `correlated_cell` px wide and upsampled bilinearly (the low-frequency
-   "wavy" error of real units); then disparity is quantised to `disparity_step` px (1/32 on the D435).
+   variance is drawn on a grid `correlated_cell` px wide (pixels of the sensor's native stream, scaled
+   with the view's resolution) and upsampled bilinearly (the low-frequency "wavy" error of real units); then disparity is quantised to `disparity_step` px (1/32 on the D435).
 4. Range limits: z outside [min_depth, max_depth] (min_depth 0 = the sensor's disparity search limit).
 5. Dropout: grazing angle (probability ramps from 0 at `grazing_start_deg` to 1 at `grazing_end_deg`
    between the surface normal and the viewing ray), depth edges (a relative jump above `edge_jump`
@@ -264,7 +264,8 @@ def noisy_depth(
             d += rng.standard_normal(d.shape, dtype=np.float32) * white_sigma
             if cfg.correlated_share > 0:
                 corr_sigma = np.float32(cfg.subpixel * np.sqrt(cfg.correlated_share))
-                d += _upsampled_field(rng, *d.shape, cfg.correlated_cell) * corr_sigma
+                cell = max(2, int(round(cfg.correlated_cell * k.width / sensor.depth.width)))  # same optics, any resolution
+                d += _upsampled_field(rng, *d.shape, cell) * corr_sigma
         if cfg.disparity_step > 0:
             step = np.float32(cfg.disparity_step)
             d = np.rint(d / step) * step

@@ -80,13 +80,14 @@ class RaycastRenderer:
         self._miss = n_elements  # lookup index of "nothing hit"
         self._instance_lut = np.append(g.instance_ids, IGNORE_LABEL).astype(np.int32)
         self._semantic_lut = np.append(g.semantic_ids, IGNORE_LABEL).astype(np.int32)
-        self._face_start = np.append(g.face_offset[:-1], 0).astype(np.int64)
+        self._face_start = np.append(g.face_offset[:-1], g.face_offset[-1]).astype(np.int64)  # miss -> the black row
         corners = g.face_vertex_colors()  # (F, 3, 3)
         # Faces whose three corners share one colour (all of them, for one-colour assets) need no
         # barycentric interpolation: a per-face lookup is several times cheaper.
         self._flat = bool(np.all(corners == corners[:, :1]))
-        self._face_rgb = np.ascontiguousarray(corners[:, 0]).astype(np.uint8)  # gathered as bytes, 4x less memory traffic
-        self._corner_rgb = corners
+        # gathered as bytes (4x less memory traffic than float); a last black row for missed pixels
+        self._face_rgb = np.vstack([corners[:, 0], np.zeros((1, 3))]).astype(np.uint8)
+        self._corner_rgb = np.concatenate([corners, np.zeros((1, 3, 3), np.float32)])
 
     def render(self, camera: Camera) -> RenderedView:
         o3d, k = self._o3d, camera.intrinsics
@@ -100,17 +101,16 @@ class RaycastRenderer:
         rays = rays.reshape(-1, 6)
         hit = self._rs.cast_rays(o3d.core.Tensor.from_numpy(rays))
         gid = hit["geometry_ids"].numpy()
-        t = hit["t_hit"].numpy()
-        is_hit = (gid != INVALID_GEOMETRY_ID) & np.isfinite(t)
-        g = np.where(is_hit, gid, self._miss).astype(np.intp)
+        t = hit["t_hit"].numpy()  # inf where nothing is hit
+        is_hit = gid != INVALID_GEOMETRY_ID
+        g = np.where(is_hit, gid, np.uint32(self._miss))
 
         depth = np.where(is_hit, t, np.float32(0.0))
         instance = self._instance_lut[g]
         semantic = self._semantic_lut[g]
-        normal = hit["primitive_normals"].numpy()
-        normal *= is_hit[:, None]  # Open3D leaves misses undefined
+        normal = hit["primitive_normals"].numpy()  # Open3D gives zeros where nothing is hit
 
-        face = self._face_start[g] + np.where(is_hit, hit["primitive_ids"].numpy(), 0)
+        face = self._face_start[g] + np.where(is_hit, hit["primitive_ids"].numpy(), np.uint32(0))
         if self._flat:
             albedo = self._face_rgb[face]
         else:
@@ -120,9 +120,9 @@ class RaycastRenderer:
         # headlight Lambert: |cos| between the surface normal and the (unit) viewing ray
         lambert = np.abs(_dot_rows(normal, R[:, 0]).reshape(h, w) * x + _dot_rows(normal, R[:, 1]).reshape(h, w) * y
                          + _dot_rows(normal, R[:, 2]).reshape(h, w)) * inv
-        shade = (AMBIENT + (1.0 - AMBIENT) * lambert) * is_hit.reshape(h, w)
-        rgb = albedo.reshape(h, w, 3) * shade[..., None]
-        rgb += 0.5  # round half up; albedo <= 255 and shade <= 1, so no clipping is needed
+        # shade in 1/256 steps (0 where nothing is hit), applied in integers: colour = albedo * shade, rounded
+        shade = ((AMBIENT + (1.0 - AMBIENT) * lambert) * np.float32(256.0) * is_hit.reshape(h, w)).astype(np.uint16)
+        rgb = (albedo.reshape(h, w, 3).astype(np.uint16) * shade[..., None] + 128) >> 8
         return RenderedView(
             camera=camera,
             color=rgb.astype(np.uint8),

@@ -65,7 +65,7 @@ def test_reference_run_has_its_records(reference):
 
             assert hashlib.sha256((reference / f["path"]).read_bytes()).hexdigest() == f["sha256"]
     card = json.loads((reference / "dataset_card.json").read_text())
-    assert card["scenes"] == {"train": 5, "val": 1, "failed": 0}
+    assert card["scenes"] == {"train": 5, "val": 1, "test": 0, "failed": 0}
     assert card["objects"] == sum(m["objects"] for m in manifest)
     assert sum(card["class_histogram"]["objects"].values()) == card["objects"]
     assert card["points"] == sum(m["points"] for m in manifest)
