@@ -1,5 +1,1 @@
-"""Segmentation models, training, inference and evaluation (Point Transformer + MNFS).
-
-Nothing is here yet: the model arrives with its own issue. The package exists so the layout and
-the one-way dependency rule (`toolkit` <- `loaders` <- `training`) are fixed from the start.
-"""
+"""Segmentation models and their training (Point Transformer + MNFS), inference and evaluation."""

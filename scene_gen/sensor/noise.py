@@ -11,10 +11,11 @@ depth comes from the disparity d = fx * B / z between the two. In order:
 2. Lateral jitter: each pixel reads the depth of a neighbour displaced by Gaussian pixel noise.
 3. Disparity noise: Gaussian with sigma = `subpixel` px, of which a share `correlated_share` of the
    variance is drawn on a grid `correlated_cell` px wide (pixels of the sensor's native stream, scaled
-   with the view's resolution) and upsampled bilinearly (the low-frequency "wavy" error of real units); then disparity is quantised to `disparity_step` px (1/32 on the D435).
+   with the view's resolution) and upsampled bilinearly (the low-frequency "wavy" error of real units);
+   then disparity is quantised to `disparity_step` px (1/32 on the D435).
 4. Range limits: z outside [min_depth, max_depth] (min_depth 0 = the sensor's disparity search limit).
-5. Dropout: grazing angle (probability ramps from 0 at `grazing_start_deg` to 1 at `grazing_end_deg`
-   between the surface normal and the viewing ray), depth edges (a relative jump above `edge_jump`
+5. Dropout: grazing angle (probability ramps from 0 at `grazing_deg[0]` to 1 at `grazing_deg[1]`, the
+   angle between the surface normal and the viewing ray), depth edges (a relative jump above `edge_jump`
    to a 4-neighbour), IR-dark surfaces (colour luminance below `dark_luminance`), materials
    (specular / transparent, per instance), and a small random fraction everywhere.
 6. Output quantisation to `depth_unit` metres (the uint16 depth stream: 1 mm by default on the device,
