@@ -1,0 +1,66 @@
+"""`tabletop evaluate --pred DIR --gt DIR [--out DIR]`: semantic mIoU/mAcc/OA and instance AP.
+
+The prediction format is described in `training.evaluation.predictions` (one `<scene>.npz` per
+scene with `semantic` raw ids per point and optionally `instance`, `scores`, `classes`); the
+ground truth is a TO-Scene variant or split folder of `id<N>.npz` files.
+"""
+
+from __future__ import annotations
+
+import argparse
+
+from toolkit.errors import ConfigError
+from training.evaluation.instance import InstanceEvalConfig
+from training.evaluation.report import summary_table, write_report
+from training.evaluation.runner import evaluate_folder
+
+
+def run_evaluate(args: argparse.Namespace) -> int:
+    if args.min_region_size < 1:
+        raise ConfigError(f"--min-region-size must be >= 1, got {args.min_region_size}")
+    cfg = InstanceEvalConfig(min_region_size=args.min_region_size, background_void=not args.strict_background)
+    result = evaluate_folder(args.pred, args.gt, cfg, allow_missing=args.allow_missing)
+    print(summary_table(result), end="")
+    if args.out is not None:
+        written = write_report(result, args.out)
+        print(f"report written to {args.out}: {', '.join(sorted(p.name for p in written.values()))}")
+    return 0
+
+
+def register_evaluate(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "evaluate",
+        help="score per-scene predictions against TO-Scene ground truth (mIoU 52/53, mAcc, OA, instance AP)",
+        description=(
+            "Semantic metrics over 52 tabletop classes (background ignored) and 53 (with background), and "
+            "ScanNet-protocol instance AP (IoU 0.50:0.05:0.90, AP50, AP25; ground truth under 100 points "
+            "ignored). "
+            "Predictions: PRED/<scene>.npz with 'semantic' (raw TO-Scene id per point) and optionally "
+            "'instance' (per point, 0 = none), 'scores' and 'classes' (raw ids) per instance."
+        ),
+    )
+    p.add_argument("--pred", required=True, help="folder of <scene>.npz prediction files")
+    p.add_argument(
+        "--gt", required=True, help="TO-Scene variant or split folder (id<N>.npz files), or one file"
+    )
+    p.add_argument(
+        "--out", default=None, help="write evaluation.json, confusion_53.csv/.png and summary.txt here"
+    )
+    p.add_argument(
+        "--allow-missing",
+        action="store_true",
+        help="evaluate only the ground-truth scenes that have a prediction",
+    )
+    p.add_argument(
+        "--strict-background",
+        action="store_true",
+        help="count predicted instances on background (table, floor) as false positives "
+        "(ScanNet treats them as void)",
+    )
+    p.add_argument(
+        "--min-region-size",
+        type=int,
+        default=100,
+        help="ground-truth instances smaller than this are ignored (default 100, ScanNet)",
+    )
+    p.set_defaults(func=run_evaluate)
