@@ -20,8 +20,8 @@ from training.evaluation import (
     evaluate_instances,
     match_scene,
     read_prediction,
-    scores_52,
     released_miou,
+    scores_52,
     scores_with_background,
     write_prediction,
 )

@@ -14,8 +14,8 @@ from training.evaluation.semantic import (
     SemanticAccumulator,
     SemanticScores,
     confusion_matrix,
-    scores_52,
     released_miou,
+    scores_52,
     scores_with_background,
 )
 
