@@ -29,7 +29,8 @@ class TsdfSettings:
     depth_max: depth beyond this (metres) is not integrated.
     min_views: a surface point must have been observed by at least this many views (each
         observation adds weight 1; Open3D keeps voxels whose weight exceeds its threshold).
-    block_count: initial hash-map capacity in 16^3-voxel blocks (grows when needed).
+    block_count: initial hash-map capacity in 16^3-voxel blocks. Allocation costs about 0.2 ms and 82 kB per
+        block; a default scan of one table touches about 3000 (growing past it works but is slow).
     device: Open3D device string, "CPU:0" or "CUDA:0".
     depth_filter: "bilateral" smooths each depth image before integration, edge-preserving, in inverse
         depth (the disparity domain, where stereo noise is uniform), like the RealSense SDK's spatial
@@ -44,7 +45,7 @@ class TsdfSettings:
     trunc_voxels: float = 2.0
     depth_max: float = 3.0
     min_views: int = 1
-    block_count: int = 12_000
+    block_count: int = 4_000
     device: str = "CPU:0"
     depth_filter: str = "bilateral"
     filter_kernel: int = 5

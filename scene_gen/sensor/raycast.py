@@ -87,7 +87,7 @@ class RaycastRenderer:
         self._flat = bool(np.all(corners == corners[:, :1]))
         # gathered as bytes (4x less memory traffic than float); a last black row for missed pixels
         self._face_rgb = np.vstack([corners[:, 0], np.zeros((1, 3))]).astype(np.uint8)
-        self._corner_rgb = np.concatenate([corners, np.zeros((1, 3, 3), np.float32)])
+        self._corner_rgb = np.concatenate([corners, np.zeros((1, 3, 3), np.float32)]).astype(np.uint8)
 
     def render(self, camera: Camera) -> RenderedView:
         o3d, k = self._o3d, camera.intrinsics
@@ -115,8 +115,9 @@ class RaycastRenderer:
             albedo = self._face_rgb[face]
         else:
             uv = hit["primitive_uvs"].numpy()
-            bary = np.stack([1.0 - uv[:, 0] - uv[:, 1], uv[:, 0], uv[:, 1]], axis=1)
-            albedo = np.einsum("nk,nkc->nc", bary, self._corner_rgb[face])
+            c = self._corner_rgb[face].astype(np.float32)  # (N, 3 corners, 3 channels)
+            b1, b2 = uv[:, 0:1], uv[:, 1:2]
+            albedo = (c[:, 0] + b1 * (c[:, 1] - c[:, 0]) + b2 * (c[:, 2] - c[:, 0]) + 0.5).astype(np.uint8)  # barycentric
         # headlight Lambert: |cos| between the surface normal and the (unit) viewing ray
         lambert = np.abs(_dot_rows(normal, R[:, 0]).reshape(h, w) * x + _dot_rows(normal, R[:, 1]).reshape(h, w) * y
                          + _dot_rows(normal, R[:, 2]).reshape(h, w)) * inv
