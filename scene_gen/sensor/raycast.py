@@ -80,13 +80,16 @@ class RaycastRenderer:
         self._miss = n_elements  # lookup index of "nothing hit"
         self._instance_lut = np.append(g.instance_ids, IGNORE_LABEL).astype(np.int32)
         self._semantic_lut = np.append(g.semantic_ids, IGNORE_LABEL).astype(np.int32)
-        self._face_start = np.append(g.face_offset[:-1], g.face_offset[-1]).astype(np.int64)  # miss -> the black row
+        self._face_start = np.append(g.face_offset[:-1], g.face_offset[-1]).astype(np.uint32)  # miss -> the black row
         corners = g.face_vertex_colors()  # (F, 3, 3)
         # Faces whose three corners share one colour (all of them, for one-colour assets) need no
         # barycentric interpolation: a per-face lookup is several times cheaper.
         self._flat = bool(np.all(corners == corners[:, :1]))
         # gathered as bytes (4x less memory traffic than float); a last black row for missed pixels
         self._face_rgb = np.vstack([corners[:, 0], np.zeros((1, 3))]).astype(np.uint8)
+        rgba = np.zeros((len(self._face_rgb), 4), np.uint8)
+        rgba[:, :3] = self._face_rgb
+        self._face_rgb32 = rgba.view(np.uint32).ravel()
         self._corner_rgb = np.concatenate([corners, np.zeros((1, 3, 3), np.float32)]).astype(np.uint8)
 
     def render(self, camera: Camera) -> RenderedView:
@@ -103,16 +106,19 @@ class RaycastRenderer:
         gid = hit["geometry_ids"].numpy()
         t = hit["t_hit"].numpy()  # inf where nothing is hit
         is_hit = gid != INVALID_GEOMETRY_ID
-        g = np.where(is_hit, gid, np.uint32(self._miss))
+        g = np.minimum(gid, np.uint32(self._miss))  # valid ids are < miss; INVALID (0xFFFFFFFF) -> miss
 
-        depth = np.where(is_hit, t, np.float32(0.0))
+        t[~is_hit] = 0.0  # inf where nothing is hit -> 0 (the array is ours: Open3D's result buffer)
+        depth = t
         instance = self._instance_lut[g]
         semantic = self._semantic_lut[g]
         normal = hit["primitive_normals"].numpy()  # Open3D gives zeros where nothing is hit
 
-        face = self._face_start[g] + np.where(is_hit, hit["primitive_ids"].numpy(), np.uint32(0))
+        prim = hit["primitive_ids"].numpy()
+        prim[~is_hit] = 0
+        face = self._face_start[g] + prim  # uint32: the miss row for nothing hit
         if self._flat:
-            albedo = self._face_rgb[face]
+            albedo = self._face_rgb32[face].view(np.uint8).reshape(-1, 4)[:, :3]  # RGBA-packed, one 4-byte gather
         else:
             uv = hit["primitive_uvs"].numpy()
             c = self._corner_rgb[face].astype(np.float32)  # (N, 3 corners, 3 channels)
@@ -124,11 +130,8 @@ class RaycastRenderer:
         # shade in 1/256 steps (0 where nothing is hit), applied in integers: colour = albedo * shade, rounded
         shade = ((AMBIENT + (1.0 - AMBIENT) * lambert) * np.float32(256.0) * is_hit.reshape(h, w)).astype(np.uint16)
         rgb = (albedo.reshape(h, w, 3).astype(np.uint16) * shade[..., None] + 128) >> 8
-        return RenderedView(
-            camera=camera,
-            color=rgb.astype(np.uint8),
-            depth=depth.reshape(h, w),
-            instance=instance.reshape(h, w),
-            semantic=semantic.reshape(h, w),
-            normal=normal.reshape(h, w, 3),
-        )
+        out = {"color": rgb.astype(np.uint8), "depth": depth.reshape(h, w), "instance": instance.reshape(h, w),
+               "semantic": semantic.reshape(h, w), "normal": normal.reshape(h, w, 3)}
+        for a in (*out.values(), depth, instance, semantic, normal):
+            a.setflags(write=False)  # fresh buffers nobody else holds: the view may keep them without a copy
+        return RenderedView(camera=camera, **out)

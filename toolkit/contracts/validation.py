@@ -28,7 +28,7 @@ def as_array(owner: str, name: str, value: Any, dtype: np.dtype | type, shape: S
     if np.issubdtype(target, np.integer) and not np.issubdtype(arr.dtype, np.integer):
         if not np.all(np.isfinite(arr)) or not np.array_equal(arr, np.round(arr)):
             raise ContractError(f"{where}: expected integer values, got non-integral {arr.dtype}")
-    if np.issubdtype(target, np.integer) and arr.size:
+    if np.issubdtype(target, np.integer) and arr.size and arr.dtype != target:  # same dtype: fits by definition
         info = np.iinfo(target)
         lo, hi = arr.min(), arr.max()
         if lo < info.min or hi > info.max:
@@ -36,10 +36,20 @@ def as_array(owner: str, name: str, value: Any, dtype: np.dtype | type, shape: S
     out = np.ascontiguousarray(arr, dtype=target)
     if finite and np.issubdtype(target, np.floating) and out.size and not np.all(np.isfinite(out)):
         raise ContractError(f"{where}: contains NaN or inf")
-    if out is arr or np.shares_memory(out, arr):
-        out = out.copy()
+    if (out is arr or np.shares_memory(out, arr)) and not _frozen(arr):
+        out = out.copy()  # never alias memory the caller can still write
     out.setflags(write=False)
     return out
+
+
+def _frozen(arr: np.ndarray) -> bool:
+    """True when neither `arr` nor any array it views is writeable (so sharing its memory is safe)."""
+    a: Any = arr
+    while isinstance(a, np.ndarray):
+        if a.flags.writeable:
+            return False
+        a = a.base
+    return a is None
 
 
 def as_pose(owner: str, name: str, value: Any, atol: float = 1e-6) -> np.ndarray:
