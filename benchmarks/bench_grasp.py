@@ -1,0 +1,168 @@
+"""Grasp trials per second per core, for one object and in a cluttered settled scene; and physics checks.
+
+    python benchmarks/bench_grasp.py [--trials 200] [--scenes 3] [--seed 0] [--collision convex|auto]
+                                     [--trial KEY=VALUE ...]
+
+Single object: a box and a cylinder on the ground, grasped by the default (Franka-like) parametric
+gripper with poses that succeed (so every trial runs the whole protocol). Clutter: settled vanilla and
+crowd scenes of graspable classes (composed and settled here, no rendering), grasps planned from
+points sampled on the objects' collision hulls, the best five per object. Rates are trials per CPU second of this process (one core), so
+other load on the machine does not change them much; wall-clock rates are printed too.
+
+The physics checks print what grasps that must fail do: beside the object (missed), wider than the
+opening (initial collision), a heavy object with a weak grip (slipped or dropped), zero friction.
+Targets (issue 11): >= 50 trials/s/core for one object, >= 20 trials/s/core in clutter.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from collections import Counter
+
+import numpy as np
+import trimesh
+
+from toolkit.config import load_config
+from toolkit.grasp.frames import grasp_pose
+from toolkit.grasp.gripper import ParallelJawGripper, measure_gripper
+from toolkit.grasp.trial import TrialSettings, run_trial
+from toolkit.grasp.world import GraspWorld, RigidObject, build_sim
+
+DOWN = (0.0, 0.0, -1.0)
+
+
+def _mesh_object(mesh: trimesh.Trimesh, name: str, mass=0.3, friction=0.6) -> RigidObject:
+    return RigidObject(name, ((mesh.vertices, mesh.faces),), np.eye(4), mass=mass, friction=friction)
+
+
+def _box(size=(0.05, 0.07, 0.1)):
+    m = trimesh.creation.box(size)
+    m.apply_translation([0, 0, size[2] / 2])
+    return m
+
+
+def _cylinder(r=0.03, h=0.12):
+    m = trimesh.creation.cylinder(radius=r, height=h, sections=32)
+    m.apply_translation([0, 0, h / 2])
+    return m
+
+
+def _rate(trials: int, cpu: float, wall: float) -> str:
+    return f"{trials / cpu:7.1f} trials/s/core (CPU time)   {trials / wall:7.1f} trials/s wall"
+
+
+def bench_single(n: int, settings: TrialSettings, gripper, geo) -> None:
+    rng = np.random.default_rng(0)
+    for label, mesh, z_top in (("box 5x7x10 cm", _box(), 0.1), ("cylinder r3 h12 cm", _cylinder(), 0.12)):
+        sim = build_sim(GraspWorld((_mesh_object(mesh, "o"),), ground_height=0.0), gripper, geo, settings.sim)
+        poses = []
+        for _ in range(n):
+            yaw = rng.uniform(-0.2, 0.2) if label.startswith("box") else rng.uniform(0, np.pi)
+            poses.append(grasp_pose([0, 0, z_top - rng.uniform(0.015, 0.03)], DOWN, [np.cos(yaw), np.sin(yaw), 0]))
+        run_trial(sim, poses[0], 0, settings)  # warm-up
+        c0, w0 = time.process_time(), time.perf_counter()
+        reasons = Counter(run_trial(sim, p, 0, settings).reason for p in poses)
+        cpu, wall = time.process_time() - c0, time.perf_counter() - w0
+        print(f"  single {label:<22} {_rate(n, cpu, wall)}   {dict(reasons)}")
+
+
+def bench_clutter(scenes: int, seed: int, collision: str, settings: TrialSettings, gripper, geo,
+                  preset: str = "vanilla") -> None:
+    from scene_gen.dataset.config import resolve_generate_config
+    from scene_gen.grasping.scene_model import scene_world
+    from scene_gen.scenes.build import build_scene
+    from toolkit.grasp.planner import PlannerSettings, plan_scene
+    from toolkit.seeding import derive_seed
+
+    # objects a Franka-like hand can lift, so that most trials run the whole protocol
+    classes = "[can,bottle,mug,bowl,fruit,charger,phone,remote_control,eraser]"
+    cfg = resolve_generate_config(preset, None, (f"physics.collision={collision}", f"scene.classes={classes}"))
+    total_cpu = total_wall = full_cpu = 0.0
+    total = full = 0
+    reasons: Counter = Counter()
+    for k in range(scenes):
+        built = build_scene(f"id{k}", derive_seed(seed, "scene", k), cfg)
+        sw = scene_world(built.scene, collision)
+        xyz, inst = [], []
+        for o in sw.world.objects:  # points on the collision hulls: what the physics sees
+            T = o.T_world_from_object
+            for h, (v, f) in enumerate(o.hulls):
+                mesh = trimesh.Trimesh(v @ T[:3, :3].T + T[:3, 3], f, process=False)
+                n = max(50, int(3000 * mesh.area / sum(trimesh.Trimesh(a, b).area for a, b in o.hulls)))
+                p, _ = trimesh.sample.sample_surface(mesh, n, seed=int(o.instance_id) * 100 + h)
+                xyz.append(p)
+                inst.append(np.full(len(p), o.instance_id))
+        g = np.arange(-0.5, 0.5, 0.005)
+        X, Y = np.meshgrid(g, g)
+        xyz.append(np.column_stack([X.ravel(), Y.ravel(), np.full(X.size, built.scene.table_top_height)]))
+        inst.append(np.zeros(X.size, int))
+        plans = plan_scene(np.concatenate(xyz), np.concatenate(inst), geo, PlannerSettings(seed=seed),
+                           support_height=built.scene.table_top_height)
+        tasks = [(sw.world.index_of(i), c.pose) for i, plan in plans.items() for c in plan.candidates[:5]]
+        sim = build_sim(sw.world, gripper, geo, settings.sim)
+        c0, w0 = time.process_time(), time.perf_counter()
+        for target, pose in tasks:
+            t0 = time.process_time()
+            r = run_trial(sim, pose, target, settings)
+            reasons[r.reason] += 1
+            if r.reason != "initial_collision":
+                full_cpu += time.process_time() - t0
+                full += 1
+        total_cpu += time.process_time() - c0
+        total_wall += time.perf_counter() - w0
+        total += len(tasks)
+        print(f"  {preset} scene id{k}: {len(built.scene.objects)} objects, {len(tasks)} trials")
+    if total:
+        print(f"  clutter ({scenes} {preset} scenes, {collision})  {_rate(total, total_cpu, total_wall)}   {dict(reasons)}")
+    if full:
+        print(f"  clutter, trials past the collision check: {full / full_cpu:7.1f} trials/s/core (CPU time)")
+
+
+def physics_checks(settings: TrialSettings, gripper, geo) -> None:
+    box = GraspWorld((_mesh_object(_box(), "o"),), ground_height=0.0)
+    wide = GraspWorld((_mesh_object(_box((0.09, 0.05, 0.1)), "o"),), ground_height=0.0)
+    heavy = GraspWorld((_mesh_object(_box(), "o", mass=5.0),), ground_height=0.0)
+    slippery = GraspWorld((_mesh_object(_box(), "o", friction=0.0),), ground_height=0.0)
+    weak_model = ParallelJawGripper(force_limit=10.0).model()
+    weak = (weak_model, measure_gripper(weak_model))
+    good = grasp_pose([0, 0, 0.08], DOWN, [1, 0, 0])
+    cases = [
+        ("good top-down grasp on a box", box, (gripper, geo), good, "success"),
+        ("grasp 15 cm beside the box", box, (gripper, geo), grasp_pose([0.15, 0, 0.08], DOWN, [1, 0, 0]), "missed"),
+        ("9 cm box across an 8 cm opening", wide, (gripper, geo), good, "initial_collision"),
+        ("5 kg box, 10 N grip", heavy, weak, good, "slipped/dropped"),
+        ("friction 0", slippery, (gripper, geo), good, "slipped/dropped"),
+    ]
+    for label, world, (g, gg), pose, expected in cases:
+        r = run_trial(build_sim(world, g, gg, settings.sim), pose, 0, settings)
+        ok = r.reason in expected.split("/")
+        print(f"  {'ok  ' if ok else 'FAIL'} {label:<34} -> {r.reason:<17} (expected {expected}; lift {r.lift:.3f} m)")
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--trials", type=int, default=200, help="single-object trials per shape")
+    ap.add_argument("--scenes", type=int, default=3, help="cluttered vanilla scenes")
+    ap.add_argument("--crowd-scenes", type=int, default=2, help="cluttered crowd scenes (10-25 objects)")
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--collision", default="convex", help="scene collision geometry: convex, auto or a CoACD preset")
+    ap.add_argument("--trial", nargs="*", default=[], metavar="KEY=VALUE", help="TrialSettings overrides")
+    args = ap.parse_args()
+    settings = load_config(TrialSettings, overrides=args.trial)
+    gripper = ParallelJawGripper().model()
+    geo = measure_gripper(gripper)
+    s = settings.sim
+    print(f"timestep {s.timestep * 1e3:g} ms, protocol {settings.nominal_time:.2f} s + closing (<= {settings.close_time} s), "
+          f"solver Newton {s.iterations}/{s.ls_iterations}, impratio {s.impratio}, multiccd {s.multiccd}, sleep {s.sleep}")
+    print("physics checks:")
+    physics_checks(settings, gripper, geo)
+    print("throughput:")
+    bench_single(args.trials, settings, gripper, geo)
+    bench_clutter(args.scenes, args.seed, args.collision, settings, gripper, geo, "vanilla")
+    if args.crowd_scenes:
+        bench_clutter(args.crowd_scenes, args.seed, args.collision, settings, gripper, geo, "crowd")
+
+
+if __name__ == "__main__":
+    main()

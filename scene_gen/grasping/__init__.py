@@ -1,0 +1,1 @@
+"""Grasp planning and validation on generated scenes: scene -> `toolkit.grasp` inputs, and `tabletop grasp`."""

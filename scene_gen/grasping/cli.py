@@ -1,0 +1,366 @@
+"""`tabletop grasp plan | validate`: plan grasps on generated scenes and validate them in MuJoCo.
+
+    tabletop grasp plan --scene DIR/idN [--instances PRED.npz] --out GRASPS.json
+    tabletop grasp validate --mesh FILE --grasps G.npy [--out R.json]          # M x 4 x 4, mesh frame
+    tabletop grasp validate --scene DIR/idN [--grasps G.json|G.npy] [--instances PRED.npz] [--out R.json]
+    tabletop grasp validate --dataset DIR [--scenes N] [--classes graspable] [--out R.json]
+
+Grippers: the parametric parallel jaw (`--gripper-opt max_opening=0.1 force_limit=40 ...`) or any MJCF
+gripper through its spec file (`--gripper SPEC.yaml`, see toolkit/grasp/mjcf_gripper.py). Planner and
+trial settings take KEY=VALUE overrides (`--planner antipodal=false`, `--trial lift_height=0.1
+sim.timestep=0.001`). Results: JSON (summary + one row per grasp) and CSV beside it; the summary table
+goes to stdout. Results are the same for any `--workers` and a given `--seed`.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+GRIPPER_HELP = "gripper spec file (YAML/JSON) of an MJCF gripper; default: the parametric parallel jaw"
+
+
+def _gripper(args):
+    from toolkit.config import load_config
+    from toolkit.grasp.gripper import ParallelJawGripper, measure_gripper
+    from toolkit.grasp.mjcf_gripper import load_gripper_spec
+
+    if args.gripper:
+        if args.gripper_opt:
+            from toolkit.errors import ConfigError
+
+            raise ConfigError("--gripper-opt sets the parametric gripper's fields; it cannot be used with --gripper")
+        model = load_gripper_spec(args.gripper)
+    else:
+        model = load_config(ParallelJawGripper, overrides=args.gripper_opt).model()
+    return model, measure_gripper(model)
+
+
+def _planner(args):
+    from toolkit.config import load_config
+    from toolkit.grasp.planner import PlannerSettings
+
+    over = list(args.planner) + [f"seed={args.seed}"]
+    return load_config(PlannerSettings, overrides=over)
+
+
+def _trial(args):
+    from toolkit.config import load_config
+    from toolkit.grasp.trial import TrialSettings
+
+    over = list(args.trial)
+    if getattr(args, "shake", False):
+        over.append("shake=true")
+    trial = load_config(TrialSettings, overrides=over)
+    if getattr(args, "gravity", None):  # not as an override: YAML reads a bare on/off as a boolean
+        trial = _trial_with(trial, gravity=args.gravity)
+    return trial
+
+
+def _check_workers(args) -> None:
+    from toolkit.errors import ConfigError
+
+    if args.workers < 1:
+        raise ConfigError(f"--workers must be >= 1, got {args.workers}")
+
+
+def _out_paths(out: str) -> tuple[Path, Path]:
+    from toolkit.errors import ConfigError
+
+    p = Path(out)
+    if p.suffix.lower() != ".json":
+        raise ConfigError(f"--out must name a .json file (a .csv is written beside it), got {out}")
+    from toolkit.io import ensure_writable_dir
+
+    ensure_writable_dir(p.parent if str(p.parent) else Path("."))
+    return p, p.with_suffix(".csv")
+
+
+# ---------------------------------------------------------------------------------------- plan
+
+
+def plan_record(planned, gripper_name: str, settings, top: int) -> dict:
+    """The JSON record `tabletop grasp plan` writes (format tabletop.grasp_plan, version 1)."""
+    from toolkit.config import config_to_dict
+
+    objects = []
+    w = planned.world.world
+    for iid, plan in sorted(planned.plans.items()):
+        cls = ""
+        if planned.ground_truth:
+            try:
+                cls = w.objects[w.index_of(iid)].label
+            except Exception:
+                cls = ""
+        objects.append({
+            "instance": iid, "class": cls, "best_fit": plan.best_fit,
+            "support_height": round(float(plan.support_height), 6),
+            "fits": [{"kind": f.kind, "center": [round(float(x), 6) for x in f.center],
+                      "size": [round(float(x), 6) for x in f.size], "residual": round(f.residual, 6), "hollow": f.hollow}
+                     for f in plan.fits],
+            "generated": plan.generated, "rejected": plan.rejected,
+            "grasps": [c.as_dict() for c in plan.candidates[:top]],
+        })
+    return {"format": "tabletop.grasp_plan", "version": 1, "scene": planned.files.scene_id,
+            "instances": "ground_truth" if planned.ground_truth else "predicted", "gripper": gripper_name,
+            "frame": "world; grasp frame: TCP origin, +z approach, +x closing (toolkit.grasp.frames)",
+            "planner": config_to_dict(settings), "objects": objects}
+
+
+def _plan_csv(record: dict) -> str:
+    import csv
+    import io
+
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(["instance", "class", "rank", "source", "score", "width", "x", "y", "z", "approach_x", "approach_y",
+                "approach_z", "closing_x", "closing_y", "closing_z"])
+    for o in record["objects"]:
+        for rank, g in enumerate(o["grasps"]):
+            T = g["pose"]
+            w.writerow([o["instance"], o["class"], rank, g["source"], g["score"], g["width"], T[0][3], T[1][3], T[2][3],
+                        T[0][2], T[1][2], T[2][2], T[0][0], T[1][0], T[2][0]])
+    return buf.getvalue()
+
+
+def _run_plan(args: argparse.Namespace) -> int:
+    from scene_gen.grasping.evaluate import plan_scene_files
+    from scene_gen.grasping.scene_model import resolve_scene
+    from toolkit.errors import ConfigError
+    from toolkit.io import write_json_atomic, write_text_atomic
+
+    if args.top < 1:
+        raise ConfigError(f"--top must be >= 1, got {args.top}")
+    out, out_csv = _out_paths(args.out)
+    gripper, geometry = _gripper(args)
+    settings = _planner(args)
+    planned = plan_scene_files(resolve_scene(args.scene), geometry, settings, instances=args.instances,
+                               only=args.instance or None)
+    record = plan_record(planned, gripper.name, settings, args.top)
+    write_json_atomic(out, record)
+    write_text_atomic(out_csv, _plan_csv(record))
+    n = sum(1 for o in record["objects"] if o["grasps"])
+    print(f"{planned.files.scene_id}: grasps for {n} of {len(record['objects'])} objects -> {out} (and {out_csv.name})")
+    return 0
+
+
+# ---------------------------------------------------------------------------------------- validate
+
+
+def read_grasps(path: str | Path):
+    """Grasps from a file: (M, 4, 4) poses (.npy) -> (poses, None); a plan .json -> (poses, instance ids)."""
+    import numpy as np
+
+    from toolkit.errors import FormatError
+    from toolkit.grasp.frames import check_grasp_poses
+
+    path = Path(path)
+    if path.suffix.lower() == ".npy":
+        try:
+            arr = np.load(path, allow_pickle=False)
+        except (OSError, ValueError) as exc:
+            raise FormatError(f"{path}: cannot read grasp poses ({exc})") from exc
+        try:
+            return check_grasp_poses(arr, str(path)), None
+        except Exception as exc:
+            raise FormatError(str(exc)) from exc
+    if path.suffix.lower() == ".json":
+        try:
+            record = json.loads(path.read_text())
+        except (OSError, ValueError) as exc:
+            raise FormatError(f"{path}: cannot read a grasp plan ({exc})") from exc
+        if record.get("format") != "tabletop.grasp_plan":
+            raise FormatError(f"{path}: not a grasp plan (format {record.get('format')!r}, expected tabletop.grasp_plan)")
+        poses, ids = [], []
+        for o in record.get("objects", []):
+            for g in o.get("grasps", []):
+                poses.append(g["pose"])
+                ids.append(int(o["instance"]) if record.get("instances") == "ground_truth" else None)
+        if not poses:
+            raise FormatError(f"{path}: the plan holds no grasps")
+        return check_grasp_poses(np.asarray(poses, np.float64), str(path)), ids
+    raise FormatError(f"{path}: grasps must be a .npy (M x 4 x 4 poses) or a plan .json")
+
+
+def _print_report(record: dict, seconds: float, n: int, workers: int) -> None:
+    from toolkit.grasp.validate import Summary
+
+    s = record["summary"]
+    summary = Summary(s["total"], s["reasons"], s["success_rate"], s["groups"])
+    print(summary.table("class"))
+    rate = n / seconds if seconds > 0 else float("inf")
+    print(f"{n} trials in {seconds:.1f} s ({rate:.1f} trials/s with {workers} worker(s))", file=sys.stderr)
+
+
+def _run_validate(args: argparse.Namespace) -> int:
+    import time
+
+    import numpy as np
+
+    from toolkit.errors import ConfigError
+    from toolkit.grasp.validate import GraspTask, ValidationJob, results_record, validate, write_results_csv
+    from toolkit.io import write_json_atomic
+
+    _check_workers(args)
+    given = [k for k in ("mesh", "scene", "dataset") if getattr(args, k)]
+    if len(given) != 1:
+        raise ConfigError("give exactly one of --mesh, --scene or --dataset")
+    out = _out_paths(args.out) if args.out else None
+    gripper, geometry = _gripper(args)
+    trial = _trial(args)
+    meta = {"gripper": gripper.name, "seed": args.seed, "trial": _config(trial)}
+    t0 = time.perf_counter()
+    if args.dataset:
+        return _run_dataset(args, gripper, geometry, trial, out, meta)
+    if args.mesh:
+        if not args.grasps:
+            raise ConfigError("--mesh needs --grasps FILE.npy (M x 4 x 4 poses in the mesh frame)")
+        from scene_gen.grasping.scene_model import mesh_world
+
+        world, T_world_mesh = mesh_world(args.mesh, mass=args.mass, friction=args.friction, class_name_=args.class_name,
+                                         collision=args.collision, support=not args.no_support)
+        poses, _ = read_grasps(args.grasps)
+        if args.no_support and not args.gravity:
+            trial = _trial_with(trial, gravity="after_close")
+            meta["trial"] = _config(trial)
+        tasks = [GraspTask(index=i, pose=T_world_mesh @ P, target=0, info={"class": world.objects[0].label or "mesh"})
+                 for i, P in enumerate(poses)]
+        job = ValidationJob(world=world, gripper=gripper, tasks=tuple(tasks), settings=trial, seed=args.seed,
+                            geometry=geometry)
+        meta.update({"mesh": str(args.mesh), "T_world_from_mesh": np.round(T_world_mesh, 9).tolist()})
+    else:
+        from scene_gen.grasping.evaluate import plan_scene_files, tasks_from_plans
+        from scene_gen.grasping.scene_model import load_scene_world, resolve_scene
+
+        files = resolve_scene(args.scene)
+        sw = load_scene_world(files)
+        if args.grasps:
+            poses, ids = read_grasps(args.grasps)
+            tasks = []
+            for i, P in enumerate(poses):
+                iid = ids[i] if ids else None
+                target = sw.world.index_of(iid) if iid is not None else None
+                cls = sw.world.objects[target].label if target is not None else ""
+                tasks.append(GraspTask(index=i, pose=P, target=target, info={"instance": iid, "class": cls}))
+        else:
+            if args.top < 1:
+                raise ConfigError(f"--top must be >= 1, got {args.top}")
+            planned = plan_scene_files(files, geometry, _planner(args), instances=args.instances, world=sw)
+            tasks = tasks_from_plans(planned, top=args.top)
+        job = ValidationJob(world=sw.world, gripper=gripper, tasks=tuple(tasks), settings=trial, seed=args.seed,
+                            geometry=geometry)
+        meta.update({"scene": files.scene_id, "convex_fallback": list(sw.convex_fallback)})
+    report = validate(job, args.workers)
+    record = results_record([report], meta)
+    if out:
+        write_json_atomic(out[0], record)
+        write_results_csv(out[1], [report])
+        print(f"wrote {out[0]} and {out[1].name}", file=sys.stderr)
+    _print_report(record, time.perf_counter() - t0, len(job.tasks), args.workers)
+    return 0
+
+
+def _config(obj) -> dict:
+    from toolkit.config import config_to_dict
+
+    return config_to_dict(obj)
+
+
+def _trial_with(trial, **changes):
+    from dataclasses import replace
+
+    return replace(trial, **changes)
+
+
+def _run_dataset(args, gripper, geometry, trial, out, meta) -> int:
+    import time
+
+    from scene_gen.grasping.evaluate import GRASPABLE_CLASSES, dataset_scene_refs, evaluate_scenes
+    from toolkit.errors import ConfigError
+    from toolkit.io import write_json_atomic, write_text_atomic
+
+    t0 = time.perf_counter()
+    refs = dataset_scene_refs(args.dataset, args.scenes)
+    if args.classes == "graspable":
+        classes = GRASPABLE_CLASSES
+    elif args.classes == "all":
+        classes = None
+    else:
+        classes = tuple(c.strip() for c in args.classes.split(",") if c.strip())
+        if not classes:
+            raise ConfigError("--classes must be graspable, all, or a comma-separated list of class names")
+    ev = evaluate_scenes(refs, gripper, geometry, _planner(args), trial, workers=args.workers, seed=args.seed,
+                         classes=classes)
+    print(ev.table("class"))
+    print()
+    print(ev.table("group"))
+    n = len(ev.rows)
+    print(f"{n} objects in {len(refs)} scenes in {time.perf_counter() - t0:.1f} s", file=sys.stderr)
+    if out:
+        record = {"format": "tabletop.grasp_evaluation", "version": 1, "meta": {**meta, "dataset": str(args.dataset),
+                  "scenes": len(refs), "classes": list(classes) if classes else "all"},
+                  "lifted": round(ev.success_rate(), 6), "objects": list(ev.rows)}
+        write_json_atomic(out[0], record)
+        import csv
+        import io
+
+        buf = io.StringIO()
+        keys = ["scene", "instance", "class", "group", "reason", "source", "score", "lift", "detail"]
+        w = csv.DictWriter(buf, fieldnames=keys, lineterminator="\n", extrasaction="ignore")
+        w.writeheader()
+        for r in ev.rows:
+            w.writerow({k: "" if r.get(k) is None else r.get(k) for k in keys})
+        write_text_atomic(out[1], buf.getvalue())
+        print(f"wrote {out[0]} and {out[1].name}", file=sys.stderr)
+    return 0
+
+
+# ---------------------------------------------------------------------------------------- parsers
+
+
+def _common(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--gripper", default=None, help=GRIPPER_HELP)
+    p.add_argument("--gripper-opt", nargs="*", default=[], metavar="KEY=VALUE",
+                   help="fields of the parametric gripper (max_opening=0.08 force_limit=70 ...)")
+    p.add_argument("--planner", nargs="*", default=[], metavar="KEY=VALUE", help="planner settings (PlannerSettings)")
+    p.add_argument("--seed", type=int, default=0, help="seed of the antipodal sampling and the trial noise (default 0)")
+
+
+def register_grasp(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("grasp", help="plan grasps on generated scenes and validate them in MuJoCo",
+                       description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    gsub = p.add_subparsers(dest="grasp_command", metavar="plan|validate", parser_class=type(p))
+    gsub.required = True
+
+    pl = gsub.add_parser("plan", help="plan grasps for the objects of a scene from its fused cloud")
+    pl.add_argument("--scene", required=True, help="DIR/idN (DIR a dataset root), a sidecar folder or a scene.npz")
+    pl.add_argument("--instances", default=None, help="predicted instances (.npz with instance_label, optional xyz)")
+    pl.add_argument("--out", required=True, help="output .json (a .csv of the grasps is written beside it)")
+    pl.add_argument("--top", type=int, default=10, help="grasps written per object (default 10)")
+    pl.add_argument("--instance", type=int, action="append", default=[], help="plan only this instance id (repeatable)")
+    _common(pl)
+    pl.set_defaults(func=_run_plan)
+
+    va = gsub.add_parser("validate", help="validate grasps in MuJoCo (a mesh, a scene, or a whole dataset)")
+    va.add_argument("--mesh", default=None, help="a single mesh file (any format trimesh reads)")
+    va.add_argument("--scene", default=None, help="DIR/idN (DIR a dataset root), a sidecar folder or a scene.npz")
+    va.add_argument("--dataset", default=None, help="a dataset root: plan and validate the best grasp per object")
+    va.add_argument("--grasps", default=None, help="M x 4 x 4 poses (.npy; mesh frame with --mesh) or a plan .json")
+    va.add_argument("--instances", default=None, help="predicted instances to plan from (with --scene, no --grasps)")
+    va.add_argument("--top", type=int, default=1, help="planned grasps validated per object (default 1)")
+    va.add_argument("--out", default=None, help="output .json (a .csv is written beside it)")
+    va.add_argument("--workers", type=int, default=1, help="worker processes (default 1); results do not depend on it")
+    va.add_argument("--trial", nargs="*", default=[], metavar="KEY=VALUE", help="trial settings (TrialSettings)")
+    va.add_argument("--shake", action="store_true", help="shake the lifted object")
+    va.add_argument("--gravity", choices=("on", "off", "after_close"), default=None, help="gravity (default on)")
+    va.add_argument("--no-support", action="store_true", help="--mesh: no ground plane (gravity after closing)")
+    va.add_argument("--mass", type=float, default=None, help="--mesh: mass in kg (default: from the class density)")
+    va.add_argument("--friction", type=float, default=None, help="--mesh: friction coefficient")
+    va.add_argument("--class", dest="class_name", default=None, help="--mesh: TO-Scene class for density/friction")
+    va.add_argument("--collision", default="auto", help="--mesh: auto, convex or a CoACD preset (default auto)")
+    va.add_argument("--scenes", type=int, default=None, help="--dataset: only the first N scenes")
+    va.add_argument("--classes", default="graspable", help="--dataset: graspable (default), all, or a comma list")
+    _common(va)
+    va.set_defaults(func=_run_validate)

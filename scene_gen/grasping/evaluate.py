@@ -1,0 +1,221 @@
+"""Plan and validate grasps on generated scenes: per scene, and over a whole dataset.
+
+`scene_jobs` plans grasps for every object of a scene from its fused cloud (ground-truth instance
+labels, or predicted ones) and makes a `toolkit.grasp.validate.ValidationJob` of the best `top`
+candidates per object. `evaluate_dataset` does it for every scene of a dataset root and returns the
+per-class summary that `tabletop grasp validate --dataset` prints.
+
+Graspable classes: the issue's groups mapped to TO-Scene class names (`GRASPABLE_GROUPS`).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from scene_gen.assets.collision import DecompositionCache
+from scene_gen.grasping.scene_model import (
+    Cloud,
+    SceneFiles,
+    SceneWorld,
+    load_cloud,
+    load_instances,
+    load_scene_world,
+    resolve_scene,
+)
+from toolkit.errors import FormatError
+from toolkit.grasp.gripper import GripperGeometry, GripperModel
+from toolkit.grasp.planner import ObjectPlan, PlannerSettings, plan_scene
+from toolkit.grasp.trial import TrialSettings
+from toolkit.grasp.validate import GraspTask, ValidationJob, ValidationReport, summarize, validate_many
+
+#: The graspable groups of the issue and the TO-Scene classes (toolkit.taxonomy names) in each.
+GRASPABLE_GROUPS: dict[str, tuple[str, ...]] = {
+    "can": ("can",),
+    "bottle": ("bottle",),
+    "mug": ("mug",),
+    "bowl": ("bowl",),
+    "book": ("book",),
+    "box-like": ("charger", "eraser", "remote_control", "phone", "calculator"),
+    "fruit": ("fruit",),
+}
+GRASPABLE_CLASSES: tuple[str, ...] = tuple(c for group in GRASPABLE_GROUPS.values() for c in group)
+
+
+def group_of(class_name: str) -> str:
+    """The graspable group of a class name, or "other"."""
+    for g, classes in GRASPABLE_GROUPS.items():
+        if class_name in classes:
+            return g
+    return "other"
+
+
+@dataclass(frozen=True, eq=False)
+class PlannedScene:
+    """A scene's world, its cloud, the plans per instance id and whether the instances were ground truth."""
+
+    files: SceneFiles
+    world: SceneWorld
+    cloud: Cloud
+    plans: dict[int, ObjectPlan]
+    ground_truth: bool
+
+
+def plan_scene_files(files: SceneFiles, geometry: GripperGeometry, settings: PlannerSettings | None = None,
+                     instances: str | Path | None = None, cache: DecompositionCache | None = None,
+                     only: Sequence[int] | None = None, world: SceneWorld | None = None) -> PlannedScene:
+    """Plans for the objects of a generated scene, from its fused cloud's instance labels (or `instances`)."""
+    settings = settings or PlannerSettings()
+    world = world or load_scene_world(files, cache)
+    cloud = load_cloud(files.cloud) if files.cloud is not None else None
+    if instances is not None:
+        cloud = load_instances(instances, cloud)
+    if cloud is None:
+        raise FormatError(f"{files.scene}: no fused cloud found beside this scene; pass --instances with xyz")
+    plans = plan_scene(cloud.xyz, cloud.instance, geometry, settings, support_height=world.scene.table_top_height,
+                       instances=tuple(only) if only else None)
+    return PlannedScene(files, world, cloud, plans, ground_truth=instances is None)
+
+
+def tasks_from_plans(planned: PlannedScene, top: int = 1) -> list[GraspTask]:
+    """The best `top` candidates of every object as tasks; an object without a candidate gets none."""
+    tasks = []
+    w = planned.world.world
+    for iid, plan in sorted(planned.plans.items()):
+        target = None
+        cls = ""
+        if planned.ground_truth:
+            try:
+                target = w.index_of(iid)
+                cls = w.objects[target].label
+            except Exception:
+                target = None
+        for rank, c in enumerate(plan.candidates[:top]):
+            tasks.append(GraspTask(index=len(tasks), pose=c.pose, target=target,
+                                   info={"instance": iid, "class": cls, "group": group_of(cls), "rank": rank,
+                                         "source": c.source, "score": c.score, "width": c.width, "fit": plan.best_fit}))
+    return tasks
+
+
+@dataclass(frozen=True, eq=False)
+class DatasetEvaluation:
+    """Per-object outcomes of the best planned grasp over a dataset.
+
+    rows: one dict per object: scene, instance, class, group, reason ("no_grasp" when planning found
+    none), detail, source, score.  reports: the validation reports per scene.
+    """
+
+    rows: tuple[dict, ...]
+    reports: tuple[ValidationReport, ...]
+
+    def table(self, key: str = "class", classes: Sequence[str] | None = None) -> str:
+        """Rows per `key` value: objects, lifted share, and a count per outcome (no_grasp included)."""
+        from toolkit.grasp.trial import REASONS
+
+        cols = ["no_grasp", *REASONS[1:]]
+        by: dict[str, list[dict]] = {}
+        for r in self.rows:
+            if classes is not None and r["class"] not in classes:
+                continue
+            by.setdefault(str(r[key]), []).append(r)
+        head = f"{key:<16} {'objects':>7} {'lifted':>7}  " + " ".join(f"{c:>17}" for c in cols)
+        lines = [head]
+        everything = [r for v in by.values() for r in v]
+        for name, rows in [*sorted(by.items()), ("all", everything)]:
+            n = len(rows)
+            ok = sum(r["reason"] == "success" for r in rows)
+            counts = {c: sum(r["reason"] == c for r in rows) for c in cols}
+            lines.append(f"{name:<16} {n:>7} {100 * ok / max(n, 1):>6.1f}%  " + " ".join(f"{counts[c]:>17}" for c in cols))
+        return "\n".join(lines)
+
+    def success_rate(self, classes: Sequence[str] | None = None) -> float:
+        rows = [r for r in self.rows if classes is None or r["class"] in classes]
+        return sum(r["reason"] == "success" for r in rows) / max(len(rows), 1)
+
+
+def evaluate_scene(ref: str | Path, gripper: GripperModel, geometry: GripperGeometry, planner: PlannerSettings,
+                   trial: TrialSettings, seed: int = 0, cache_root: str | None = None,
+                   classes: Sequence[str] | None = None) -> tuple[list[dict], ValidationReport | None]:
+    """Plan (ground-truth instances) and validate the best grasp of each object of one scene, in this
+    process: (one row per object, the validation report or None when no object is of `classes`)."""
+    cache = DecompositionCache(cache_root) if cache_root is not None else None
+    files = resolve_scene(ref)
+    world = load_scene_world(files, cache)
+    only = None
+    if classes is not None:
+        only = [o.instance_id for o in world.world.objects if o.label in classes]
+        if not only:
+            return [], None
+    planned = plan_scene_files(files, geometry, planner, cache=cache, only=only, world=world)
+    tasks = tasks_from_plans(planned, top=1)
+    job = ValidationJob(world=world.world, gripper=gripper, tasks=tuple(tasks), settings=trial, seed=seed,
+                        geometry=geometry)
+    report = validate_many([job], 1)[0]
+    by_instance = {t.info["instance"]: (t, r) for t, r in zip(report.tasks, report.results, strict=True)}
+    rows = []
+    for iid in sorted(planned.plans):
+        k = world.world.index_of(iid)
+        cls = world.world.objects[k].label
+        row = {"scene": files.scene_id, "instance": iid, "class": cls, "group": group_of(cls)}
+        if iid in by_instance:
+            t, r = by_instance[iid]
+            row.update({"reason": r.reason, "detail": r.detail, "source": t.info["source"],
+                        "score": round(float(t.info["score"]), 6),
+                        "lift": None if not np.isfinite(r.lift) else round(r.lift, 6)})
+        else:
+            row.update({"reason": "no_grasp", "detail": f"no candidate survived planning ({planned.plans[iid].rejected})",
+                        "source": "", "score": None, "lift": None})
+        rows.append(row)
+    return rows, report
+
+
+def evaluate_scenes(refs: Sequence[str | Path], gripper: GripperModel, geometry: GripperGeometry,
+                    planner: PlannerSettings | None = None, trial: TrialSettings | None = None,
+                    workers: int = 1, seed: int = 0, cache: DecompositionCache | None = None,
+                    classes: Sequence[str] | None = None, progress=None) -> DatasetEvaluation:
+    """`evaluate_scene` for every scene, spread over `workers` processes (one scene per task); the rows
+    are in scene order and the same for any worker count.
+
+    `classes`: only objects of these class names are planned for and counted (all when None).
+    `progress(scene_id)` is called as scenes finish.
+    """
+    planner = planner or PlannerSettings()
+    trial = trial or TrialSettings()
+    cache_root = str(cache.root) if cache is not None else None
+    args = [(ref, gripper, geometry, planner, trial, seed, cache_root, tuple(classes) if classes else None) for ref in refs]
+    outcomes: list = [None] * len(args)
+    if workers <= 1 or len(args) <= 1:
+        for i, a in enumerate(args):
+            outcomes[i] = evaluate_scene(*a)
+            if progress:
+                progress(Path(a[0]).name)
+    else:
+        import multiprocessing as mp
+        from concurrent.futures import ProcessPoolExecutor, as_completed
+
+        with ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("spawn")) as pool:
+            futures = {pool.submit(evaluate_scene, *a): i for i, a in enumerate(args)}
+            for fut in as_completed(futures):
+                outcomes[futures[fut]] = fut.result()
+                if progress:
+                    progress(Path(args[futures[fut]][0]).name)
+    rows = [row for rs, _ in outcomes for row in rs]
+    reports = [rep for _, rep in outcomes if rep is not None]
+    return DatasetEvaluation(rows=tuple(rows), reports=tuple(reports))
+
+
+def dataset_scene_refs(root: str | Path, limit: int | None = None) -> list[Path]:
+    """`root/idN` references of every finished scene of a dataset root, in index order."""
+    root = Path(root)
+    ids = sorted({p.parent.name for p in root.glob("sidecar/TO-*/id*/scene.npz")}, key=lambda s: int(s[2:]))
+    if not ids:
+        raise FormatError(f"{root}: no generated scenes (expected sidecar/TO-<variant>/id<N>/scene.npz)")
+    refs = [root / i for i in ids]
+    return refs[:limit] if limit else refs
+
+
+__all__ = ["GRASPABLE_CLASSES", "GRASPABLE_GROUPS", "DatasetEvaluation", "PlannedScene", "dataset_scene_refs",
+           "evaluate_scene", "evaluate_scenes", "group_of", "plan_scene_files", "summarize", "tasks_from_plans"]

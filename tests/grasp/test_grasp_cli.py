@@ -1,0 +1,106 @@
+"""`tabletop grasp plan | validate` end to end on generated scenes and on a mesh file."""
+
+from __future__ import annotations
+
+import csv
+import json
+
+import numpy as np
+import pytest
+import trimesh
+
+from toolkit.cli.main import main
+from toolkit.grasp.frames import grasp_pose
+
+
+def _run(capsys, *argv) -> tuple[int, str, str]:
+    code = main(["grasp", *map(str, argv)])
+    out = capsys.readouterr()
+    return code, out.out, out.err
+
+
+def test_plan_then_validate_a_scene_with_any_worker_count(grasp_dataset, tmp_path, capsys):
+    plan = tmp_path / "plan.json"
+    code, out, _ = _run(capsys, "plan", "--scene", grasp_dataset / "id0", "--out", plan, "--top", "3")
+    assert code == 0 and "grasps for" in out
+    record = json.loads(plan.read_text())
+    assert record["format"] == "tabletop.grasp_plan" and record["instances"] == "ground_truth"
+    grasps = [g for o in record["objects"] for g in o["grasps"]]
+    assert grasps and all(len(o["grasps"]) <= 3 for o in record["objects"])
+    rows = list(csv.DictReader(plan.with_suffix(".csv").open()))
+    assert len(rows) == len(grasps)
+    for g in grasps:
+        T = np.asarray(g["pose"])
+        assert np.allclose(T[:3, :3].T @ T[:3, :3], np.eye(3), atol=1e-6)
+    r1, r2 = tmp_path / "r1.json", tmp_path / "r2.json"
+    code, out, _ = _run(capsys, "validate", "--scene", grasp_dataset / "id0", "--grasps", plan, "--out", r1, "--workers", "1")
+    assert code == 0 and "all" in out
+    code, _, _ = _run(capsys, "validate", "--scene", grasp_dataset / "id0", "--grasps", plan, "--out", r2, "--workers", "2")
+    assert code == 0
+    assert r1.read_bytes() == r2.read_bytes() and r1.with_suffix(".csv").read_bytes() == r2.with_suffix(".csv").read_bytes()
+    res = json.loads(r1.read_text())
+    assert res["summary"]["total"] == len(grasps) == len(res["trials"])
+    # every trial of a ground-truth plan targets the instance it was planned for
+    by_instance = {t["instance"] for t in res["trials"]}
+    assert by_instance <= {o["instance"] for o in record["objects"]}
+    assert all(t["target"] == f"obj{t['instance']}" for t in res["trials"])
+
+
+def test_validate_plans_by_itself_and_the_dataset_mode(grasp_dataset, tmp_path, capsys):
+    code, out, _ = _run(capsys, "validate", "--scene", grasp_dataset / "id1", "--top", "2", "--out", tmp_path / "a.json")
+    assert code == 0
+    res = json.loads((tmp_path / "a.json").read_text())
+    assert res["trials"] and {t["rank"] for t in res["trials"]} <= {0, 1}
+    code, out, _ = _run(capsys, "validate", "--dataset", grasp_dataset, "--classes", "all", "--out", tmp_path / "d.json")
+    assert code == 0 and "lifted" in out and "box-like" in out
+    ev = json.loads((tmp_path / "d.json").read_text())
+    assert ev["format"] == "tabletop.grasp_evaluation" and ev["meta"]["scenes"] == 3
+    assert 0.0 <= ev["lifted"] <= 1.0 and len(ev["objects"]) == len(list(csv.DictReader((tmp_path / "d.csv").open())))
+
+
+def test_validate_a_mesh_file(tmp_path, capsys):
+    box = trimesh.creation.box([0.05, 0.07, 0.1])  # centred at the origin of its file's frame
+    mesh = tmp_path / "box.stl"
+    box.export(mesh)
+    down = (0, 0, -1)
+    poses = np.stack([grasp_pose([0, 0, 0.03], down, [1, 0, 0]),  # 2 cm below the top, in the mesh frame
+                      grasp_pose([0.15, 0, 0.03], down, [1, 0, 0]),  # beside it
+                      grasp_pose([0, 0, -0.06], down, [1, 0, 0])])  # under the ground
+    np.save(tmp_path / "g.npy", poses)
+    out = tmp_path / "r.json"
+    code, text, _ = _run(capsys, "validate", "--mesh", mesh, "--grasps", tmp_path / "g.npy", "--out", out, "--mass", "0.3")
+    assert code == 0
+    res = json.loads(out.read_text())
+    assert [t["reason"] for t in res["trials"]] == ["success", "missed", "initial_collision"]
+    assert res["meta"]["T_world_from_mesh"][2][3] == pytest.approx(0.05)
+    # floating without gravity
+    code, _, _ = _run(capsys, "validate", "--mesh", mesh, "--grasps", tmp_path / "g.npy", "--out", out, "--no-support",
+                      "--gravity", "off")
+    assert code == 0 and json.loads(out.read_text())["trials"][0]["reason"] == "success"
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["validate", "--mesh", "missing.stl", "--grasps", "g.npy"], "missing.stl"),
+    (["validate", "--mesh", "x.stl"], "--grasps"),
+    (["validate"], "exactly one of"),
+    (["plan", "--scene", "nowhere/id0", "--out", "p.txt"], ".json"),
+    (["validate", "--scene", "nowhere/id3"], "no scene"),
+    (["validate", "--mesh", "x.stl", "--grasps", "g.npy", "--workers", "0"], "--workers"),
+    (["plan", "--scene", "nowhere/id0", "--out", "p.json", "--planner", "bogus=1"], "bogus"),
+])
+def test_errors_are_one_line_with_exit_status_2(argv, message, tmp_path, capsys, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    code, out, err = _run(capsys, *argv)
+    assert code == 2
+    assert message in err and len(err.strip().splitlines()) == 1
+
+
+def test_bad_grasp_files_are_refused(tmp_path, capsys):
+    box = trimesh.creation.box([0.05, 0.05, 0.05])
+    box.export(tmp_path / "b.stl")
+    np.save(tmp_path / "bad.npy", np.zeros((2, 3, 3)))
+    code, _, err = _run(capsys, "validate", "--mesh", tmp_path / "b.stl", "--grasps", tmp_path / "bad.npy")
+    assert code == 2 and "bad.npy" in err and "(M, 4, 4)" in err
+    (tmp_path / "p.json").write_text(json.dumps({"format": "something else"}))
+    code, _, err = _run(capsys, "validate", "--mesh", tmp_path / "b.stl", "--grasps", tmp_path / "p.json")
+    assert code == 2 and "not a grasp plan" in err
