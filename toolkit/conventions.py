@@ -23,6 +23,13 @@ Labels
     * In TO-Scene files, a point far from every surface is written with semantic id 0
       ("unannotated") and instance 0.
 
+Grasps
+    * A grasp is a (4, 4) pose `T_world_from_grasp` (or `T_mesh_from_grasp`) of the grasp frame: origin at
+      the tool centre point midway between the pads' contact surfaces, +z the approach direction (palm to
+      fingertips), +x the closing axis (the pads face each other along x), +y = z x x. Turning it by pi
+      about z swaps the fingers. Other conventions convert by a fixed right-multiplied rotation
+      (`toolkit.grasp.frames.T_theirs_from_ours`).
+
 Seeds
     * Every random choice is drawn from a `numpy.random.Generator` derived from an explicit seed
       with `toolkit.seeding`; nothing reads global random state.
