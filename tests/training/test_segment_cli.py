@@ -1,0 +1,179 @@
+"""`tabletop segment`: a trained checkpoint -> full-resolution predictions that `tabletop evaluate` scores."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+from conftest import write_scenes
+
+from loaders.convert import convert_scene
+from loaders.label_maps import get_label_map
+from loaders.torch.collate import collate_points
+from loaders.torch.dataset import to_tensors
+from loaders.torch.transforms import GridSample
+from toolkit.cli.main import main as tabletop
+from training.checkpoint import load_model
+from training.config import load_train_config
+from training.instances import ScoreNet
+from training.instances.scorenet import load_scorenet, save_scorenet
+from training.train import train
+
+SMOKE = Path(__file__).resolve().parents[2] / "training" / "configs" / "smoke.yaml"
+
+
+@pytest.fixture(scope="module")
+def trained(tmp_path_factory):
+    """Four synthetic scenes and a smoke-size model trained on them for 10 epochs (CPU, ~20 s)."""
+    tmp = tmp_path_factory.mktemp("segment")
+    scenes = write_scenes(tmp / "scenes", range(4))[0].parent
+    cfg = load_train_config(
+        SMOKE, [f"data.train=[{scenes}]", f"data.val=[{scenes}]", "train.threads=1", "train.epochs=10"]
+    )
+    train(cfg, tmp / "run")
+    return {"tmp": tmp, "scenes": scenes, "ckpt": tmp / "run" / "checkpoints" / "last.pt"}
+
+
+def segment(trained, out, *extra):
+    return tabletop(
+        [
+            "segment",
+            "--model",
+            str(trained["ckpt"]),
+            str(trained["scenes"]),
+            "--out",
+            str(out),
+            "--device",
+            "cpu",
+            *extra,
+        ]
+    )
+
+
+def test_predictions_are_the_networks_at_full_resolution_and_evaluate(trained, tmp_path, capsys):
+    out = tmp_path / "pred"
+    assert segment(trained, out) == 0
+    model, cfg = load_model(trained["ckpt"])
+    lm = get_label_map(cfg.data.label_map)
+    for scene in sorted(trained["scenes"].glob("id*.npz")):
+        d = np.load(scene)
+        p = np.load(out / scene.name)
+        n = len(d["xyz"])
+        assert p["semantic"].shape == (n,) and p["instance"].shape == (n,)
+        # independent path: grid-sample, run the network, take the argmax, map back through `inverse`
+        vox = GridSample(cfg.data.voxel_size, return_inverse=True, random_point=False)(
+            {"coord": d["xyz"], "color": d["color"].astype(np.float32)}, None
+        )
+        batch = collate_points([to_tensors({"coord": vox["coord"], "color": vox["color"]})])
+        with torch.no_grad():
+            logits = model(batch)["seg_logits"]
+        expected = lm.decode(logits.argmax(1).numpy())[vox["inverse"]]
+        assert np.array_equal(p["semantic"], expected)
+        # every voxel's points share one instance; instances are ids 1..K with a score and a class each
+        k = len(p["scores"])
+        assert p["instance"].max() == k and np.all((p["scores"] > 0) & (p["scores"] <= 1))
+        first = np.zeros(vox["inverse"].max() + 1, np.int64)
+        first[vox["inverse"]] = p["instance"]
+        assert np.array_equal(first[vox["inverse"]], p["instance"])
+        for i in range(1, k + 1):  # an instance's points carry its class as their semantic id
+            assert np.all(p["semantic"][p["instance"] == i] == p["classes"][i - 1])
+    run = json.loads((out / "segment.json").read_text())
+    assert [s["name"] for s in run["scenes"]] == ["id0", "id1", "id2", "id3"]
+    capsys.readouterr()
+    report = tmp_path / "report"
+    assert (
+        tabletop(["evaluate", "--pred", str(out), "--gt", str(trained["scenes"]), "--out", str(report)]) == 0
+    )
+    doc = json.loads((report / "evaluation.json").read_text())
+    # the trained smoke model separates the three objects from the table
+    assert doc["semantic"]["52_plus_background"]["miou"] >= 0.5 and doc["instance"]["ap50"] >= 0.5
+
+
+def test_segment_is_deterministic_and_reads_pointcept_folders(trained, tmp_path):
+    a, b = tmp_path / "a", tmp_path / "b"
+    assert segment(trained, a) == 0 and segment(trained, b) == 0
+    for f in sorted(a.glob("id*.npz")):
+        assert f.read_bytes() == (b / f.name).read_bytes()
+    folder = convert_scene(trained["scenes"] / "id1.npz", tmp_path / "pc" / "id1", to="pointcept")
+    c = tmp_path / "c"
+    assert (
+        tabletop(
+            ["segment", "--model", str(trained["ckpt"]), str(folder), "--out", str(c), "--device", "cpu"]
+        )
+        == 0
+    )
+    assert (c / "id1.npz").read_bytes() == (a / "id1.npz").read_bytes()
+
+
+def test_scorenet_file_scores_the_instances(trained, tmp_path, capsys):
+    width = load_model(trained["ckpt"])[1].model.widths[0]
+    path = tmp_path / "scorenet.pt"
+    save_scorenet(path, ScoreNet(width, seed=5))
+    assert torch.equal(load_scorenet(path).head[0].weight, ScoreNet(width, seed=5).head[0].weight)
+    plain, scored = tmp_path / "plain", tmp_path / "scored"
+    assert segment(trained, plain) == 0 and segment(trained, scored, "--scorenet", str(path)) == 0
+    a, b = np.load(plain / "id0.npz"), np.load(scored / "id0.npz")
+    assert len(b["scores"]) > 0 and not np.allclose(np.sort(a["scores"]), np.sort(b["scores"]))
+    assert json.loads((scored / "segment.json").read_text())["scorenet"] == str(path)
+    save_scorenet(path, ScoreNet(width + 1, seed=5))
+    capsys.readouterr()
+    assert segment(trained, tmp_path / "bad", "--scorenet", str(path)) == 2
+    assert f"expects {width + 1}-wide features" in capsys.readouterr().err
+
+
+def test_bad_inputs_are_one_line_errors(trained, tmp_path, capsys):
+    ckpt = str(trained["ckpt"])
+    cases = [
+        (
+            [
+                "segment",
+                "--model",
+                str(tmp_path / "none.pt"),
+                str(trained["scenes"]),
+                "--out",
+                str(tmp_path / "o"),
+            ],
+            "no such checkpoint",
+        ),
+        (["segment", "--model", ckpt, str(tmp_path / "missing"), "--out", str(tmp_path / "o")], "missing"),
+        (
+            [
+                "segment",
+                "--model",
+                ckpt,
+                str(trained["scenes"] / "id0.npz"),
+                str(tmp_path),
+                "--out",
+                str(tmp_path / "o"),
+            ],
+            "holds no TO-Scene",
+        ),
+        (
+            [
+                "segment",
+                "--model",
+                ckpt,
+                str(trained["scenes"]),
+                "--out",
+                str(tmp_path / "o"),
+                "--nms-iou",
+                "2",
+            ],
+            "--nms-iou",
+        ),
+    ]
+    for argv, message in cases:
+        assert tabletop(argv) == 2, argv
+        err = capsys.readouterr().err.strip()
+        assert message in err and len(err.splitlines()) == 1, err
+    dup = tmp_path / "dup" / "x"
+    dup.mkdir(parents=True)
+    (dup / "id0.npz").write_bytes((trained["scenes"] / "id0.npz").read_bytes())
+    assert (
+        tabletop(["segment", "--model", ckpt, str(trained["scenes"]), str(dup), "--out", str(tmp_path / "o")])
+        == 2
+    )
+    assert "share the name 'id0'" in capsys.readouterr().err

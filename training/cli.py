@@ -1,0 +1,41 @@
+"""`tabletop train --config FILE [KEY=VALUE ...] [--out DIR] [--resume]`.
+
+Under torchrun (`torchrun --nproc_per_node N $(which tabletop) train ...`) every process runs this
+command; they join one process group (gloo on CPU, nccl on CUDA) and rank 0 writes the files.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+
+
+def run_train(args: argparse.Namespace) -> int:
+    from training.config import load_train_config
+    from training.distributed import shutdown
+    from training.train import train
+
+    cfg = load_train_config(args.config, tuple(args.overrides))
+    try:
+        result = train(cfg, out_dir=args.out, resume=args.resume)
+    finally:
+        shutdown()
+    last = result.metrics[-1] if result.metrics else {}
+    if result.world_size == 1 or int(os.environ.get("RANK", "0")) == 0:
+        print(f"trained {len(result.epochs)} epoch(s) into {result.out_dir} "
+              f"(last loss {last.get('train_loss', float('nan')):.4f}, best val mIoU {result.best_miou:.4f})")
+    return 0
+
+
+def register_train(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "train",
+        help="train the Point Transformer + MNFS segmentation model (CPU, CUDA, torchrun DDP)",
+        description="Train the segmentation model. Settings: defaults <- --config FILE <- KEY=VALUE overrides "
+        "(e.g. train.epochs=2 model.mnfs=false). Every key is documented in training/config.py.",
+    )
+    p.add_argument("--config", default=None, help="YAML file of settings (see training/configs/)")
+    p.add_argument("--out", default=None, help="output folder (default: train.out_dir)")
+    p.add_argument("--resume", action="store_true", help="continue the run in --out from checkpoints/last.pt")
+    p.add_argument("overrides", nargs="*", metavar="KEY=VALUE", help="dotted config overrides")
+    p.set_defaults(func=run_train)

@@ -1,0 +1,141 @@
+"""`tabletop segment --model CKPT INPUT... --out DIR`: semantic + instance predictions per scene.
+
+INPUT: TO-Scene .npz files, Pointcept scene folders, or folders searched recursively for both
+(files inside `meta_data/` and `sidecar/` folders are skipped). For each scene `<name>` the command
+writes `DIR/<name>.npz` in the prediction format of `training.evaluation.predictions` (raw ids, full
+resolution), which `tabletop evaluate --pred DIR --gt ...` reads, and finally `DIR/segment.json`
+(settings and per-scene counts).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+from loaders.pointcept import is_scene_folder
+from loaders.torch.dataset import load_sample
+from toolkit.errors import ConfigError, FormatError
+from toolkit.io import ensure_writable_dir, write_json_atomic
+
+_SKIP_DIRS = {"meta_data", "sidecar"}
+
+
+def scene_inputs(inputs: list[str]) -> list[tuple[str, Path]]:
+    """(name, path) of every scene the inputs name, in order; FormatError on missing or duplicate names."""
+    found: list[Path] = []
+    for text in inputs:
+        p = Path(text)
+        if p.is_file() and p.suffix == ".npz":
+            found.append(p)
+        elif p.is_dir() and is_scene_folder(p):
+            found.append(p)
+        elif p.is_dir():
+            hits = [
+                q
+                for q in sorted(p.rglob("*"))
+                if not (_SKIP_DIRS & {part.lower() for part in q.relative_to(p).parts})
+                and (
+                    (q.is_file() and q.suffix == ".npz" and not is_scene_folder(q.parent))
+                    or is_scene_folder(q)
+                )
+            ]
+            if not hits:
+                raise FormatError(f"{p}: holds no TO-Scene .npz file or Pointcept scene folder")
+            found.extend(hits)
+        else:
+            raise FormatError(f"{p}: not a .npz scene file, a Pointcept scene folder or a folder of scenes")
+    named = [(q.stem if q.is_file() else q.name, q) for q in found]
+    seen: dict[str, Path] = {}
+    for name, q in named:
+        if name in seen and seen[name] != q:
+            raise FormatError(
+                f"two input scenes share the name {name!r} ({seen[name]} and {q}); outputs would collide"
+            )
+        seen[name] = q
+    return list(dict.fromkeys(named))
+
+
+def run_segment(args: argparse.Namespace) -> int:
+    from training.evaluation.predictions import write_prediction
+    from training.inference.segment import Segmenter
+    from training.instances.clustering import ClusterConfig
+    from training.instances.pipeline import InstanceConfig
+
+    if not 0.0 <= args.nms_iou <= 1.0:
+        raise ConfigError(f"--nms-iou must be in [0, 1], got {args.nms_iou}")
+    if args.min_points < 1:
+        raise ConfigError(f"--min-points must be >= 1, got {args.min_points}")
+    scenes = scene_inputs(args.inputs)
+    out = ensure_writable_dir(args.out)
+    cfg = InstanceConfig(
+        clustering=ClusterConfig(method=args.method, min_points=args.min_points),
+        nms_iou=args.nms_iou,
+        min_points=args.min_points,
+    )
+    seg = Segmenter.from_checkpoint(args.model, device=args.device, scorenet=args.scorenet, instances=cfg)
+    records = []
+    for name, path in scenes:
+        t0 = time.perf_counter()
+        sample = load_sample(path)
+        pred = seg.predict(sample["coord"], sample["color"])
+        write_prediction(out / f"{name}.npz", pred.semantic, pred.instance, pred.scores, pred.classes)
+        records.append(
+            {
+                "name": name,
+                "source": str(path),
+                "points": len(pred.semantic),
+                "voxels": pred.num_voxels,
+                "instances": len(pred.scores),
+            }
+        )
+        print(
+            f"{name}: {len(pred.semantic)} points ({pred.num_voxels} voxels), {len(pred.scores)} instances, "
+            f"{time.perf_counter() - t0:.2f} s",
+            file=sys.stderr,
+        )
+    write_json_atomic(
+        out / "segment.json",
+        {
+            "format": "tabletop.segment_run",
+            "version": 1,
+            "model": str(args.model),
+            "scorenet": None if args.scorenet is None else str(args.scorenet),
+            "label_map": seg.label_map.name,
+            "voxel_size": seg.voxel_size,
+            "method": args.method,
+            "nms_iou": args.nms_iou,
+            "min_points": args.min_points,
+            "scenes": records,
+        },
+    )
+    print(f"segmented {len(records)} scene(s) into {out}")
+    return 0
+
+
+def register_segment(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "segment",
+        help="predict semantics and instances of scenes with a trained model (files for `tabletop evaluate`)",
+        description=(
+            "Run a trained checkpoint on scenes at full resolution (voxelised as in training, mapped back to "
+            "every "
+            "point) and cluster the predicted object points into instances (ScoreNet + NMS)."
+        ),
+    )
+    p.add_argument(
+        "inputs", nargs="+", metavar="INPUT", help=".npz scenes, Pointcept scene folders or folders of them"
+    )
+    p.add_argument("--model", required=True, help="training checkpoint (checkpoints/best.pt or last.pt)")
+    p.add_argument("--out", required=True, help="output folder for <scene>.npz predictions")
+    p.add_argument(
+        "--scorenet", default=None, help="ScoreNet file (save_scorenet); default: mean class confidence"
+    )
+    p.add_argument("--device", default="auto", help="auto, cpu, cuda or cuda:N (default auto)")
+    p.add_argument(
+        "--method", default="boundary", choices=("boundary", "dual"), help="clustering (default boundary)"
+    )
+    p.add_argument("--nms-iou", type=float, default=0.3, help="NMS mask-IoU threshold (default 0.3)")
+    p.add_argument("--min-points", type=int, default=50, help="smallest instance, in voxels (default 50)")
+    p.set_defaults(func=run_segment)

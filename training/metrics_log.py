@@ -1,0 +1,126 @@
+"""Validation metrics (confusion matrix, mIoU) and the per-epoch log (metrics.csv + TensorBoard).
+
+mIoU here is the mean IoU over the classes of the label map that occur in the ground truth or the
+predictions of the evaluated points (union > 0); points labelled -1 are skipped. The full
+evaluation (instances, per-class tables) lives in training/evaluation.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import math
+import sys
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from toolkit.conventions import IGNORE_LABEL
+from toolkit.io import write_text_atomic
+
+
+class ConfusionMatrix:
+    """(C, C) int64 counts, rows = ground truth, columns = prediction."""
+
+    def __init__(self, num_classes: int) -> None:
+        self.num_classes = int(num_classes)
+        self.matrix = torch.zeros((num_classes, num_classes), dtype=torch.int64)
+
+    def update(self, pred: torch.Tensor, target: torch.Tensor) -> None:
+        """Add points: `pred`, `target` (N,) int class indices; target -1 (ignore) is skipped."""
+        pred, target = pred.reshape(-1).to("cpu", torch.int64), target.reshape(-1).to("cpu", torch.int64)
+        keep = (target != IGNORE_LABEL) & (target >= 0) & (target < self.num_classes)
+        flat = target[keep] * self.num_classes + pred[keep].clamp(0, self.num_classes - 1)
+        self.matrix += torch.bincount(flat, minlength=self.num_classes**2).view(self.num_classes, self.num_classes)
+
+    def iou(self) -> np.ndarray:
+        """(C,) float64 IoU per class; NaN where the class is in neither ground truth nor prediction."""
+        m = self.matrix.to(torch.float64).numpy()
+        tp = np.diag(m)
+        union = m.sum(0) + m.sum(1) - tp
+        with np.errstate(invalid="ignore", divide="ignore"):
+            return np.where(union > 0, tp / union, np.nan)
+
+    def miou(self) -> float:
+        iou = self.iou()
+        return float(np.nanmean(iou)) if np.isfinite(iou).any() else float("nan")
+
+    def accuracy(self) -> float:
+        m = self.matrix
+        total = int(m.sum())
+        return float(torch.diag(m).sum()) / total if total else float("nan")
+
+
+def miou_of(pred: torch.Tensor, target: torch.Tensor, num_classes: int) -> float:
+    cm = ConfusionMatrix(num_classes)
+    cm.update(pred, target)
+    return cm.miou()
+
+
+METRIC_COLUMNS = ("epoch", "step", "lr", "seconds", "train_loss", "train_seg", "train_offset", "train_direction",
+                  "val_miou", "val_acc", "val_seconds")
+
+
+def _fmt(v: object) -> str:
+    if isinstance(v, float):
+        return "" if math.isnan(v) else repr(v)
+    return str(v)
+
+
+class MetricsLogger:
+    """Writes one row per epoch to `metrics.csv` (rewritten atomically) and to TensorBoard if importable.
+
+    Only the process with `enabled=True` (rank 0) writes. On resume, rows of epochs after the
+    checkpoint's epoch are dropped so the file continues the run without duplicates.
+    """
+
+    def __init__(self, out_dir: str | Path, enabled: bool = True, resume_epoch: int | None = None,
+                 tensorboard: bool = True) -> None:
+        self.path = Path(out_dir) / "metrics.csv"
+        self.enabled = enabled
+        self.rows: list[dict[str, str]] = []
+        self.writer = None
+        if not enabled:
+            return
+        if resume_epoch is not None and self.path.is_file():
+            with open(self.path, newline="") as f:
+                self.rows = [r for r in csv.DictReader(f) if int(r["epoch"]) <= resume_epoch]
+        if tensorboard:
+            try:
+                from torch.utils.tensorboard import SummaryWriter
+            except ImportError:
+                print("training: tensorboard is not installed; logging metrics to metrics.csv only", file=sys.stderr)
+            else:
+                self.writer = SummaryWriter(str(Path(out_dir) / "tensorboard"))
+
+    def log_epoch(self, values: Mapping[str, float | int]) -> None:
+        if not self.enabled:
+            return
+        self.rows.append({k: _fmt(values.get(k, float("nan"))) for k in METRIC_COLUMNS})
+        buf = io.StringIO()
+        w = csv.DictWriter(buf, fieldnames=list(METRIC_COLUMNS), lineterminator="\n")
+        w.writeheader()
+        w.writerows(self.rows)
+        write_text_atomic(self.path, buf.getvalue())
+        if self.writer is not None:
+            step = int(values["epoch"])
+            for k, v in values.items():
+                if k != "epoch" and isinstance(v, (int, float)) and not (isinstance(v, float) and math.isnan(v)):
+                    self.writer.add_scalar(k, v, step)
+            self.writer.flush()
+
+    def close(self) -> None:
+        if self.writer is not None:
+            self.writer.close()
+
+
+def read_metrics(path: str | Path) -> list[dict[str, float]]:
+    """metrics.csv rows as floats (empty cells -> NaN)."""
+    with open(path, newline="") as f:
+        return [{k: (float(v) if v != "" else float("nan")) for k, v in r.items()} for r in csv.DictReader(f)]
+
+
+def mean_of(values: Sequence[float]) -> float:
+    return float(np.mean(values)) if len(values) else float("nan")
