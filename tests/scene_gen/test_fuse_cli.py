@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from test_frames import write_redwood_folder, write_tum_folder
+from test_rgbd_frames import write_redwood_folder, write_tum_folder
 
 from loaders.ply import read_scene_ply
 from loaders.toscene.reader import ExtraKeyWarning, read_scene
