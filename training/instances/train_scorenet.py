@@ -79,7 +79,7 @@ def train_scorenet(samples: list[ScoreSample], steps: int = 600, lr: float = 1e-
         opt.zero_grad()
         loss.backward()
         opt.step()
-        losses.append(float(loss))
+        losses.append(float(loss.detach()))
     return net.eval(), losses
 
 
