@@ -2,7 +2,7 @@
 
     python benchmarks/bench_generate.py [--scenes 6] [--presets vanilla,crowd] [--workers 1,2] [KEY=VALUE ...]
 
-Each run starts from an empty folder with a warm CoACD cache (one warm-up scene per preset first) at the
+Each run starts from an empty folder with a warm CoACD cache (the same scenes are made once first) at the
 default scan (D435i 848x480, 8 views, d435i noise, 4 mm voxels). Prints s/scene, scenes/hour and the
 per-stage share of the time for every (preset, workers) pair, then the speed-up of 2 workers over 1.
 """
@@ -29,8 +29,8 @@ def main() -> None:
     print(f"{os.cpu_count()} CPUs; {args.scenes} scenes per run; overrides: {' '.join(args.overrides) or '(none)'}")
     for preset in args.presets.split(","):
         cfg = resolve_generate_config(preset, None, tuple(args.overrides))
-        with tempfile.TemporaryDirectory() as tmp:
-            generate_dataset(Path(tmp) / "warm", 1, seed=999, cfg=cfg, preset=preset, progress=False)  # CoACD cache
+        with tempfile.TemporaryDirectory() as tmp:  # the same scenes once first: every pool mesh's CoACD hulls cached
+            generate_dataset(Path(tmp) / "warm", args.scenes, seed=1, cfg=cfg, preset=preset, progress=False, workers=2)
         per_scene = {}
         for w in (int(x) for x in args.workers.split(",")):
             with tempfile.TemporaryDirectory() as tmp:
