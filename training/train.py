@@ -61,6 +61,7 @@ from training.checkpoint import (
     unwrap,
 )
 from training.config import DataConfig, TrainConfig, with_num_classes
+from training.devices import resolve_device as _resolve_device
 from training.distributed import (
     DistInfo,
     GlobalBatchSchedule,
@@ -179,17 +180,7 @@ class TrainResult:
 
 
 def resolve_device(spec: str, info_local_rank: int = 0) -> torch.device:
-    if spec == "auto":
-        return torch.device(f"cuda:{info_local_rank}" if torch.cuda.is_available() else "cpu")
-    try:
-        dev = torch.device(spec)
-    except RuntimeError:
-        raise ConfigError(f"config: train.device = {spec!r} is not a device (auto, cpu, cuda, cuda:N)") from None
-    if dev.type == "cuda" and not torch.cuda.is_available():
-        raise ConfigError(f"config: train.device = {spec!r} but CUDA is not available")
-    if dev.type == "cuda" and dev.index is None:
-        dev = torch.device(f"cuda:{info_local_rank}")
-    return dev
+    return _resolve_device(spec, "train.device", info_local_rank)
 
 
 @torch.no_grad()

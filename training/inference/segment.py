@@ -25,6 +25,7 @@ from loaders.torch.collate import collate_points
 from loaders.torch.dataset import to_tensors
 from loaders.torch.transforms import GridSample
 from toolkit.errors import ConfigError, ContractError
+from training.devices import resolve_device as _resolve_device
 from training.instances.pipeline import InstanceConfig, object_classes_of, segment_from_outputs
 from training.instances.scorenet import ScoreNet
 
@@ -49,15 +50,7 @@ class SceneOutput:
 
 
 def resolve_device(spec: str) -> torch.device:
-    if spec == "auto":
-        return torch.device("cuda" if torch.cuda.is_available() else "cpu")
-    try:
-        dev = torch.device(spec)
-    except RuntimeError:
-        raise ConfigError(f"--device {spec!r} is not a device (auto, cpu, cuda, cuda:N)") from None
-    if dev.type == "cuda" and not torch.cuda.is_available():
-        raise ConfigError(f"--device {spec!r} but CUDA is not available")
-    return dev
+    return _resolve_device(spec, "--device")
 
 
 @dataclass(frozen=True, eq=False)
