@@ -11,11 +11,11 @@ import re
 import shutil
 import subprocess
 import sys
-from collections import defaultdict
 from pathlib import Path
 
 import numpy as np
 import pytest
+from rrd_readback import read_rrd, vecs
 
 from scene_gen.dataset.view_cli import element_entity
 from toolkit.cli.main import main
@@ -27,21 +27,6 @@ SCENE = "id0"
 # ----------------------------------------------------------------------------------------- helpers
 
 
-def read_rrd(path: Path) -> dict[str, dict[str, object]]:
-    """entity path -> component name -> the (static, single-row) pyarrow value of that component."""
-    from rerun.chunk import RrdReader
-
-    out: dict[str, dict[str, object]] = defaultdict(dict)
-    for chunk in RrdReader(str(path)).store().stream():
-        batch = chunk.to_record_batch()
-        for name in batch.schema.names:
-            if not name.startswith("rerun."):
-                out[chunk.entity_path][name] = batch.column(name)[0].values
-    return dict(out)
-
-
-def vecs(value, width: int) -> np.ndarray:
-    return np.asarray(value.flatten()).reshape(-1, width)
 
 
 def image(entities, path: str, component: str, dtype, channels: int = 1) -> np.ndarray:

@@ -3,32 +3,15 @@
 from __future__ import annotations
 
 import sys
-from collections import defaultdict
-from pathlib import Path
 
 import numpy as np
 import pytest
 import trimesh
+from rrd_readback import read_rrd, vecs
 
 from toolkit.errors import ConfigError, ContractError, MissingExtraError
 from toolkit.taxonomy import NYU40_NAMES, class_name, tabletop_classes
 from toolkit.vis import rerun_log as rl
-
-
-def read_rrd(path: Path) -> dict[str, dict[str, object]]:
-    from rerun.chunk import RrdReader
-
-    out: dict[str, dict[str, object]] = defaultdict(dict)
-    for chunk in RrdReader(str(path)).store().stream():
-        batch = chunk.to_record_batch()
-        for name in batch.schema.names:
-            if not name.startswith("rerun."):
-                out[chunk.entity_path][name] = batch.column(name)[0].values
-    return dict(out)
-
-
-def vecs(value, width: int) -> np.ndarray:
-    return np.asarray(value.flatten()).reshape(-1, width)
 
 
 def test_vertex_normals_point_out_of_a_sphere_and_flip_with_the_winding():
