@@ -65,3 +65,20 @@ class SceneGeometry:
             gid = rs.add_triangles(o3d.core.Tensor(v), o3d.core.Tensor(f))
             assert gid == i, "Open3D geometry ids must follow insertion order"
         return rs
+
+
+def pixels_of(points: np.ndarray, camera) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Where world points land in a camera's image, at the nearest pixel (OpenCV, centres at integers).
+
+    points: (N, 3) world-frame metres. Returns (idx, u, v, z): the indices of the points in front of the
+    camera and inside its image, their pixel column and row (int64), and their z-depth (float64, metres).
+    """
+    k = camera.intrinsics
+    T = camera.T_camera_from_world
+    pc = np.asarray(points, np.float64) @ T[:3, :3].T + T[:3, 3]
+    front = np.flatnonzero(pc[:, 2] > 1e-6)
+    z = pc[front, 2]
+    u = np.rint(k.fx * pc[front, 0] / z + k.cx).astype(np.int64)
+    v = np.rint(k.fy * pc[front, 1] / z + k.cy).astype(np.int64)
+    inside = (u >= 0) & (u < k.width) & (v >= 0) & (v < k.height)
+    return front[inside], u[inside], v[inside], z[inside]

@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 
 from scene_gen.fusion.tsdf import FusedPoints
-from scene_gen.geometry import SceneGeometry
+from scene_gen.geometry import SceneGeometry, pixels_of
 from toolkit.contracts import LabelledCloud, Scene
 from toolkit.conventions import IGNORE_LABEL
 from toolkit.extras import require
@@ -65,16 +65,7 @@ def label_from_masks(
     idx_all, key_all, w_all = [], [], []
     best = np.full(n, np.inf)
     for view in views:
-        k = view.camera.intrinsics
-        T = view.camera.T_camera_from_world
-        pc = xyz @ T[:3, :3].T + T[:3, 3]
-        z = pc[:, 2]
-        front = np.flatnonzero(z > 1e-6)
-        zf = z[front]
-        u = np.rint(k.fx * pc[front, 0] / zf + k.cx).astype(np.int64)
-        v = np.rint(k.fy * pc[front, 1] / zf + k.cy).astype(np.int64)
-        inside = (u >= 0) & (u < k.width) & (v >= 0) & (v < k.height)
-        p, u, v, zf = front[inside], u[inside], v[inside], zf[inside]
+        p, u, v, zf = pixels_of(xyz, view.camera)
         d = view.depth[v, u].astype(np.float64)
         inst = view.instance[v, u]
         tol = tolerance + tolerance_z2 * zf**2

@@ -19,7 +19,7 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from scene_gen.fusion.labelling import nearest_surface
-from scene_gen.geometry import SceneGeometry
+from scene_gen.geometry import SceneGeometry, pixels_of
 from toolkit.contracts import LabelledCloud, RenderedView
 from toolkit.seeding import make_rng
 
@@ -50,17 +50,9 @@ def views_seeing(points: np.ndarray, views: list[RenderedView] | tuple[RenderedV
     clean depth."""
     count = np.zeros(len(points), np.int64)
     for view in views:
-        k = view.camera.intrinsics
-        T = view.camera.T_camera_from_world
-        pc = points @ T[:3, :3].T + T[:3, 3]
-        z = pc[:, 2]
-        front = z > 1e-6
-        u = np.rint(k.fx * pc[:, 0] / np.where(front, z, 1) + k.cx).astype(np.int64)
-        v = np.rint(k.fy * pc[:, 1] / np.where(front, z, 1) + k.cy).astype(np.int64)
-        inside = front & (u >= 0) & (u < k.width) & (v >= 0) & (v < k.height)
-        d = np.zeros(len(points))
-        d[inside] = view.depth[v[inside], u[inside]]
-        count += inside & (d > 0) & (np.abs(d - z) <= tolerance) & (z <= depth_max)
+        idx, u, v, z = pixels_of(points, view.camera)
+        d = view.depth[v, u]
+        count[idx] += (d > 0) & (np.abs(d - z) <= tolerance) & (z <= depth_max)
     return count
 
 

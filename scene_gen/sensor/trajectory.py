@@ -5,6 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.spatial.transform import Rotation
 
 from toolkit.contracts import Camera, CameraIntrinsics
 from toolkit.errors import ContractError
@@ -170,15 +171,6 @@ class HandheldArc:
         return _cameras(zip(eyes, targets, strict=True), intrinsics, roll)
 
 
-def _rotation_from_rotvec(v: np.ndarray) -> np.ndarray:
-    theta = float(np.linalg.norm(v))
-    if theta < 1e-12:
-        return np.eye(3)
-    k = v / theta
-    K = np.array([[0, -k[2], k[1]], [k[2], 0, -k[0]], [-k[1], k[0], 0]])
-    return np.eye(3) + np.sin(theta) * K + (1 - np.cos(theta)) * K @ K
-
-
 @dataclass(frozen=True)
 class PoseError:
     """Camera tracking error: what fusion is told differs from where the camera was.
@@ -207,7 +199,7 @@ class PoseError:
         out = []
         for cam, t, r in zip(cameras, dt, dr, strict=True):
             T = cam.T_world_from_camera.copy()
-            T[:3, :3] = _rotation_from_rotvec(r) @ T[:3, :3]
+            T[:3, :3] = Rotation.from_rotvec(r).as_matrix() @ T[:3, :3]
             T[:3, 3] += t
             out.append(Camera(name=cam.name, intrinsics=cam.intrinsics, T_world_from_camera=T))
         return tuple(out)
