@@ -25,7 +25,6 @@ from typing import Any
 import numpy as np
 
 from toolkit.io import write_json_atomic, write_text_atomic
-from toolkit.taxonomy import class_name
 
 MANIFEST = "manifest.jsonl"
 FAILURES = "failures.jsonl"
@@ -79,11 +78,11 @@ def write_records(root: Path, paths, jobs, failures: dict[str, list[str]]) -> li
     return manifest
 
 
-def dataset_card(root: Path, paths, jobs, run_record: dict[str, Any], versions: dict[str, str]) -> dict[str, Any]:
-    """Counts and class histograms of the finished scenes (read from their files)."""
+def dataset_card(paths, jobs, run_record: dict[str, Any], versions: dict[str, str],
+                 points: Counter[str]) -> dict[str, Any]:
+    """Counts and class histograms of the finished scenes; `points` is their points per class name."""
     splits: Counter[str] = Counter()
     objects: Counter[str] = Counter()
-    points: Counter[str] = Counter()
     per_scene: list[int] = []
     for job in jobs:
         marker = paths.done_marker(job)
@@ -92,10 +91,6 @@ def dataset_card(root: Path, paths, jobs, run_record: dict[str, Any], versions: 
         record = json.loads(marker.read_text())
         splits[job.split] += 1
         objects.update(o["class_name"] for o in record["objects"])
-        with np.load(paths.cloud(job), allow_pickle=False) as npz:
-            ids, counts = np.unique(npz["semantic_label"], return_counts=True)
-        for i, c in zip(ids.tolist(), counts.tolist(), strict=True):
-            points[class_name(int(i)) if i > 0 else "unannotated"] += c
         per_scene.append(record["points"])
     cfg = run_record["config"]
     return {

@@ -25,7 +25,7 @@ import json
 import shutil
 import sys
 import time
-from collections import defaultdict
+from collections import Counter, defaultdict
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -301,21 +301,29 @@ def write_scene(result: SceneResult, cfg: GenerateConfig, run_seed: int, preset:
     return time.perf_counter() - t0
 
 
-def finalize(paths: DatasetPaths, jobs: list[SceneJob], cfg: GenerateConfig) -> None:
-    """Split lists and class means from every finished scene (rewritten whole, atomically)."""
+def finalize(paths: DatasetPaths, jobs: list[SceneJob], cfg: GenerateConfig) -> Counter[str]:
+    """Split lists and class means from every finished scene (rewritten whole, atomically).
+
+    Reads each finished cloud once; returns its points per class name (for the dataset card).
+    """
     by_split: dict[str, list[str]] = defaultdict(list)
     sizes: dict[int, list[np.ndarray]] = defaultdict(list)
+    points: Counter[str] = Counter()
     for job in jobs:
         if not paths.done_marker(job).exists():
             continue
         by_split[job.split].append(split_line(job.index, job.table_index, cfg.fusion.voxel_size))
-        if job.split == "train":
-            with np.load(paths.cloud(job), allow_pickle=False) as npz:
+        with np.load(paths.cloud(job), allow_pickle=False) as npz:
+            if job.split == "train":
                 for row in npz["bbox"]:
                     sizes[int(row[6])].append(row[3:6].astype(np.float64))
+            ids, counts = np.unique(npz["semantic_label"], return_counts=True)
+        for i, c in zip(ids.tolist(), counts.tolist(), strict=True):
+            points[class_name(int(i)) if i > 0 else "unannotated"] += c
     for split in ("train", "val", "test") if cfg.split.test_every > 0 else ("train", "val"):
         write_split_list(paths.split_list(split), by_split.get(split, []))
     write_class_means(paths.means(), sizes)
+    return points
 
 
 # ----------------------------------------------------------------------------------------- the run
@@ -470,9 +478,9 @@ def generate_dataset(
     finally:
         bar.close()
     try:
-        finalize(paths, jobs, cfg)
+        point_histogram = finalize(paths, jobs, cfg)
         write_records(root, paths, jobs, failures)
-        write_card(root, dataset_card(root, paths, jobs, record, _versions()))
+        write_card(root, dataset_card(paths, jobs, record, _versions(), point_histogram))
     except OutputError as exc:
         stopped = stopped or exc
     if stopped is not None:
