@@ -20,6 +20,7 @@ from dataclasses import dataclass, field
 from typing import Literal
 
 import numpy as np
+from scipy.spatial import cKDTree
 
 from toolkit.config import in_range
 from toolkit.contracts import LabelledCloud
@@ -59,9 +60,9 @@ def farthest_points(xyz: np.ndarray, count: int) -> np.ndarray:
     o3d = require("open3d", "farthest-point sampling")
     pcd = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(xyz.astype(np.float64)))
     sub = np.asarray(pcd.farthest_point_down_sample(count).points)
-    # map the chosen coordinates back to indices (exact float64 copies of input rows)
-    lookup = {row.tobytes(): i for i, row in enumerate(xyz.astype(np.float64))}
-    return np.sort(np.array([lookup[row.tobytes()] for row in sub], np.int64))
+    # the chosen points are exact copies of input rows (fused points are distinct): each finds itself
+    _, idx = cKDTree(xyz.astype(np.float64)).query(sub)
+    return np.sort(idx.astype(np.int64))
 
 
 def _subsample(xyz: np.ndarray, count: int, method: str, rng: np.random.Generator) -> np.ndarray:
