@@ -20,7 +20,6 @@ from scene_gen.dataset.config import resolve_generate_config
 from scene_gen.dataset.runner import (
     DatasetPaths,
     SceneResult,
-    intrinsics_of,
     scene_jobs,
     tsdf_settings_of,
     write_scene,
@@ -29,7 +28,7 @@ from scene_gen.fusion.labelling import label_exact
 from scene_gen.fusion.tsdf import TsdfFuser
 from scene_gen.scenes.build import build_scene
 from scene_gen.sensor.renderer import make_renderer
-from scene_gen.sensor.scan import scan_scene
+from scene_gen.sensor.scan import intrinsics_of, scan_scene
 
 
 def main() -> None:
@@ -40,7 +39,7 @@ def main() -> None:
     args = ap.parse_args()
     cfg = resolve_generate_config("vanilla", None, tuple(args.overrides))
     s = cfg.sensor
-    k = intrinsics_of(cfg)
+    k = intrinsics_of(cfg.sensor)
     print(f"{os.cpu_count()} CPUs; {k.width}x{k.height} ({s.camera}, {s.renderer}, noise {s.noise.preset}), "
           f"{s.num_views} views, voxel {cfg.fusion.voxel_size * 1e3:.1f} mm")
     rows: dict[str, list[float]] = {k: [] for k in (

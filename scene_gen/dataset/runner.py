@@ -54,11 +54,10 @@ from scene_gen.fusion.tsdf import TsdfFuser, TsdfSettings
 from scene_gen.scenes.build import SceneFailed, build_scene
 from scene_gen.sensor.noise import describe as describe_noise
 from scene_gen.sensor.renderer import make_renderer
-from scene_gen.sensor.scan import intrinsics_of as sensor_intrinsics_of
 from scene_gen.sensor.scan import scan_scene, sensor_of
 from toolkit import __version__
 from toolkit.config import config_to_dict
-from toolkit.contracts import Camera, CameraIntrinsics, LabelledCloud, Scene, save
+from toolkit.contracts import Camera, LabelledCloud, Scene, save
 from toolkit.errors import OutputError
 from toolkit.io import (
     ensure_writable_dir,
@@ -115,10 +114,6 @@ class SceneResult:
     removed: tuple[str, ...] = ()
     tracked_cameras: tuple[Camera, ...] = ()  # the poses fusion used (== cameras without pose error)
     quality: dict[str, Any] | None = None  # CloudQuality.as_dict() when output.quality_report is on
-
-
-def intrinsics_of(cfg: GenerateConfig) -> CameraIntrinsics:
-    return sensor_intrinsics_of(cfg.sensor)
 
 
 def tsdf_settings_of(cfg: GenerateConfig) -> TsdfSettings:

@@ -20,23 +20,6 @@ AMBIENT = 0.35  # share of the colour that does not depend on the light
 
 
 @functools.lru_cache(maxsize=8)
-def _camera_frame_directions(intrinsics: CameraIntrinsics) -> tuple[np.ndarray, np.ndarray]:
-    """(H*W, 3) float32 camera-frame directions with z = 1, and the same normalised to unit length."""
-    k = intrinsics
-    u = (np.arange(k.width, dtype=np.float64) - k.cx) / k.fx
-    v = (np.arange(k.height, dtype=np.float64) - k.cy) / k.fy
-    d = np.empty((k.height, k.width, 3))
-    d[..., 0] = u[None, :]
-    d[..., 1] = v[:, None]
-    d[..., 2] = 1.0
-    d = d.reshape(-1, 3)
-    unit = d / np.linalg.norm(d, axis=1, keepdims=True)
-    d.setflags(write=False)
-    unit.setflags(write=False)
-    return d.astype(np.float32), unit.astype(np.float32)
-
-
-@functools.lru_cache(maxsize=8)
 def _ray_factors(k: CameraIntrinsics) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """x = (u - cx) / fx as (1, W), y = (v - cy) / fy as (H, 1) and 1 / |(x, y, 1)| as (H, W), float32.
 
@@ -54,13 +37,6 @@ def _ray_factors(k: CameraIntrinsics) -> tuple[np.ndarray, np.ndarray, np.ndarra
 def _dot_rows(a: np.ndarray, v: np.ndarray) -> np.ndarray:
     """(N,) a @ v for (N, 3) a and a 3-vector v, as three multiply-adds (small matmuls are slow in numpy)."""
     return a[:, 0] * v[0] + a[:, 1] * v[1] + a[:, 2] * v[2]
-
-
-def camera_ray_directions(camera: Camera) -> np.ndarray:
-    """(H, W, 3) float32 world-frame ray directions whose camera-frame z component is 1."""
-    k = camera.intrinsics
-    d, _ = _camera_frame_directions(k)
-    return (d @ camera.T_world_from_camera[:3, :3].T.astype(np.float32)).reshape(k.height, k.width, 3)
 
 
 class RaycastRenderer:
