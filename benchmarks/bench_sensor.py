@@ -3,7 +3,7 @@
     python benchmarks/bench_sensor.py [--views 8] [--triangles 100000]
 
 The scene is a composed (unsettled) crowd table whose object meshes are subdivided until the scene
-holds about `--triangles` triangles (the issue's reference size). Prints the mean over `--views`
+holds about `--triangles` triangles (the issue's reference size). Prints the median over three passes through `--views`
 orbit views: Open3D's cast_rays alone, the whole raycast renderer (ids, normals, shading), pyrender
 (if the `gl` extra and an EGL/OSMesa context are available), and each noise preset.
 """
@@ -43,12 +43,16 @@ def dense_scene(target_triangles: int, seed: int = 0) -> Scene:
                  scene.table_top_shape)
 
 
-def timed(fn, items) -> float:
-    fn(items[0])  # warm-up (caches, GL context)
-    t = time.perf_counter()
-    for x in items:
-        fn(x)
-    return (time.perf_counter() - t) / len(items) * 1e3
+def timed(fn, items, passes: int = 3) -> float:
+    """Median ms per call over `passes` passes through `items` (the median resists the spikes of a shared machine)."""
+    fn(items[0])  # warm-up (caches, GL context, compiled kernels)
+    times = []
+    for _ in range(passes):
+        for x in items:
+            t = time.perf_counter()
+            fn(x)
+            times.append(time.perf_counter() - t)
+    return float(np.median(times)) * 1e3
 
 
 def main() -> None:

@@ -39,6 +39,7 @@ from typing import Any, Literal
 
 import numpy as np
 
+from scene_gen.sensor import raycast_kernels as kernels
 from scene_gen.sensor.camera_models import DepthCameraModel
 from scene_gen.sensor.raycast import _ray_factors
 from toolkit.config import check, in_range, non_negative, ordered_pair
@@ -210,13 +211,27 @@ def _luminance(color: np.ndarray) -> np.ndarray:
 
 
 def incidence_cosine(view: RenderedView) -> np.ndarray:
-    """(H, W) float32 |cos| of the angle between each pixel's surface normal and its viewing ray."""
+    """(H, W) float32 |cos| of the angle between each pixel's surface normal and its viewing ray (0 where no hit)."""
     k = view.camera.intrinsics
-    R = view.camera.T_world_from_camera[:3, :3].astype(np.float32)
-    n = view.normal
+    R = np.ascontiguousarray(view.camera.T_world_from_camera[:3, :3], np.float32)
     x, y, inv = _ray_factors(k)
-    n_cam = [n[..., 0] * R[0, c] + n[..., 1] * R[1, c] + n[..., 2] * R[2, c] for c in range(3)]  # R^T n
-    return np.abs(n_cam[0] * x + n_cam[1] * y + n_cam[2]) * inv
+    out = np.empty((k.height, k.width), np.float32)
+    kernels.incidence_cosine(view.normal.reshape(-1, 3), R, x.ravel(), y.ravel(), inv, out)
+    return out
+
+
+def _grazing_ramp(cos: np.ndarray, lo_deg: float, hi_deg: float) -> np.ndarray:
+    """(H, W) float32 dropout probability from the incidence angle: 0 below lo_deg, 1 above hi_deg, linear between.
+
+    The angle (arccos) is only taken where it can exceed lo_deg: most pixels face the camera well enough.
+    """
+    lo, hi = float(np.deg2rad(lo_deg)), float(np.deg2rad(hi_deg))
+    ramp = np.zeros(cos.shape, np.float32)
+    near = np.flatnonzero(cos.ravel() < np.float32(np.cos(lo) + 1e-3))  # a margin for float32 rounding
+    theta = np.arccos(np.clip(cos.ravel()[near], 0.0, 1.0))
+    part = np.clip((theta - lo) / max(hi - lo, 1e-6), 0.0, 1.0) if hi > lo else (theta >= lo).astype(np.float32)
+    ramp.ravel()[near] = part
+    return ramp
 
 
 def _kinect_axial_sigma(z: np.ndarray, theta: np.ndarray) -> np.ndarray:
@@ -245,8 +260,9 @@ def noisy_depth(
     valid = clean > 0
     hidden = stereo_occlusion(clean, k.fx, sensor.baseline) if cfg.stereo_shadow else np.zeros(clean.shape, bool)
 
-    cos = incidence_cosine(view) if cfg.family == "kinect_v1" or cfg.grazing_deg[0] < 90.0 else None
-    theta = np.arccos(np.clip(cos, 0.0, 1.0)) if cos is not None else None
+    grazing = cfg.grazing_deg[0] < 90.0
+    cos = incidence_cosine(view) if cfg.family == "kinect_v1" or grazing else None
+    theta = np.arccos(np.clip(cos, 0.0, 1.0)) if cfg.family == "kinect_v1" else None  # per-pixel kinect sigmas
 
     if cfg.family == "kinect_v1":
         lateral = 0.8 + 0.035 * theta / np.maximum(np.pi / 2 - theta, 1e-3)
@@ -284,10 +300,8 @@ def noisy_depth(
     valid &= (z >= z_min) & (z <= cfg.max_depth) & ~hidden
 
     p_drop = np.full(clean.shape, np.float32(cfg.random_dropout))
-    if theta is not None:
-        lo, hi = float(np.deg2rad(cfg.grazing_deg[0])), float(np.deg2rad(cfg.grazing_deg[1]))
-        ramp = np.clip((theta - lo) / max(hi - lo, 1e-6), 0.0, 1.0) if hi > lo else (theta >= lo).astype(np.float32)
-        p_drop = np.maximum(p_drop, ramp.astype(np.float32))
+    if grazing:
+        p_drop = np.maximum(p_drop, _grazing_ramp(cos, *cfg.grazing_deg))
     if cfg.edge_jump > 0 and cfg.edge_dropout > 0:
         p_drop = np.maximum(p_drop, np.where(_edge_pixels(clean, cfg.edge_jump), np.float32(cfg.edge_dropout), 0))
     if cfg.dark_luminance > 0 and cfg.dark_dropout > 0:

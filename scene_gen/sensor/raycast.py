@@ -11,7 +11,8 @@ import functools
 
 import numpy as np
 
-from scene_gen.geometry import INVALID_GEOMETRY_ID, SceneGeometry
+from scene_gen.geometry import SceneGeometry
+from scene_gen.sensor import raycast_kernels as kernels
 from toolkit.contracts import Camera, CameraIntrinsics, RenderedView, Scene
 from toolkit.conventions import IGNORE_LABEL
 from toolkit.extras import require
@@ -34,16 +35,12 @@ def _ray_factors(k: CameraIntrinsics) -> tuple[np.ndarray, np.ndarray, np.ndarra
     return out
 
 
-def _dot_rows(a: np.ndarray, v: np.ndarray) -> np.ndarray:
-    """(N,) a @ v for (N, 3) a and a 3-vector v, as three multiply-adds (small matmuls are slow in numpy)."""
-    return a[:, 0] * v[0] + a[:, 1] * v[1] + a[:, 2] * v[2]
-
-
 class RaycastRenderer:
     """Renders colour, z-depth, instance/semantic ids and normals of one scene for any camera.
 
-    Per-pixel outputs are computed on whole images with lookup tables that carry one extra "miss" entry
-    (geometry id INVALID maps to it), so no pixel list is gathered or scattered.
+    Open3D casts the rays; two compiled loops (`raycast_kernels`) build the rays and turn the hits into
+    images in one pass each, reading lookup tables that carry one extra "miss" entry for pixels that
+    hit nothing.
     """
 
     name = "raycast"
@@ -59,55 +56,33 @@ class RaycastRenderer:
         self._face_start = np.append(g.face_offset[:-1], g.face_offset[-1]).astype(np.uint32)  # miss -> the black row
         corners = g.face_vertex_colors()  # (F, 3, 3)
         # Faces whose three corners share one colour (all of them, for one-colour assets) need no
-        # barycentric interpolation: a per-face lookup is several times cheaper.
+        # barycentric interpolation: the kernel then reads one corner.
         self._flat = bool(np.all(corners == corners[:, :1]))
-        # gathered as bytes (4x less memory traffic than float); a last black row for missed pixels
-        self._face_rgb = np.vstack([corners[:, 0], np.zeros((1, 3))]).astype(np.uint8)
-        rgba = np.zeros((len(self._face_rgb), 4), np.uint8)
-        rgba[:, :3] = self._face_rgb
-        self._face_rgb32 = rgba.view(np.uint32).ravel()
-        self._corner_rgb = np.concatenate([corners, np.zeros((1, 3, 3), np.float32)]).astype(np.uint8)
+        self._corner_rgb = np.concatenate([corners, np.zeros((1, 3, 3), np.float32)]).astype(np.uint8)  # + miss row
+        self._no_uvs = np.zeros((1, 2), np.float32)
 
     def render(self, camera: Camera) -> RenderedView:
         o3d, k = self._o3d, camera.intrinsics
         h, w = k.height, k.width
-        R = camera.T_world_from_camera[:3, :3].astype(np.float32)
+        n = h * w
+        R = np.ascontiguousarray(camera.T_world_from_camera[:3, :3], np.float32)
+        origin = camera.T_world_from_camera[:3, 3].astype(np.float32)
         x, y, inv = _ray_factors(k)
-        rays = np.empty((h, w, 6), np.float32)
-        rays[..., :3] = camera.T_world_from_camera[:3, 3]
-        for c in range(3):  # world direction = R @ (x, y, 1), separable in rows and columns (no BLAS call)
-            rays[..., 3 + c] = x * R[c, 0] + y * R[c, 1] + R[c, 2]
-        rays = rays.reshape(-1, 6)
+        x, y = x.ravel(), y.ravel()
+        rays = np.empty((n, 6), np.float32)
+        kernels.build_rays(origin, R, x, y, rays)
         hit = self._rs.cast_rays(o3d.core.Tensor.from_numpy(rays))
-        gid = hit["geometry_ids"].numpy()
-        t = hit["t_hit"].numpy()  # inf where nothing is hit
-        is_hit = gid != INVALID_GEOMETRY_ID
-        g = np.minimum(gid, np.uint32(self._miss))  # valid ids are < miss; INVALID (0xFFFFFFFF) -> miss
-
-        t[~is_hit] = 0.0  # inf where nothing is hit -> 0 (the array is ours: Open3D's result buffer)
-        depth = t
-        instance = self._instance_lut[g]
-        semantic = self._semantic_lut[g]
-        normal = hit["primitive_normals"].numpy()  # Open3D gives zeros where nothing is hit
-
-        prim = hit["primitive_ids"].numpy()
-        prim[~is_hit] = 0
-        face = self._face_start[g] + prim  # uint32: the miss row for nothing hit
-        if self._flat:
-            albedo = self._face_rgb32[face].view(np.uint8).reshape(-1, 4)[:, :3]  # RGBA-packed, one 4-byte gather
-        else:
-            uv = hit["primitive_uvs"].numpy()
-            c = self._corner_rgb[face].astype(np.float32)  # (N, 3 corners, 3 channels)
-            b1, b2 = uv[:, 0:1], uv[:, 1:2]
-            albedo = (c[:, 0] + b1 * (c[:, 1] - c[:, 0]) + b2 * (c[:, 2] - c[:, 0]) + 0.5).astype(np.uint8)  # barycentric
-        # headlight Lambert: |cos| between the surface normal and the (unit) viewing ray
-        lambert = np.abs(_dot_rows(normal, R[:, 0]).reshape(h, w) * x + _dot_rows(normal, R[:, 1]).reshape(h, w) * y
-                         + _dot_rows(normal, R[:, 2]).reshape(h, w)) * inv
-        # shade in 1/256 steps (0 where nothing is hit), applied in integers: colour = albedo * shade, rounded
-        shade = ((AMBIENT + (1.0 - AMBIENT) * lambert) * np.float32(256.0) * is_hit.reshape(h, w)).astype(np.uint16)
-        rgb = (albedo.reshape(h, w, 3).astype(np.uint16) * shade[..., None] + 128) >> 8
-        out = {"color": rgb.astype(np.uint8), "depth": depth.reshape(h, w), "instance": instance.reshape(h, w),
+        uvs = hit["primitive_uvs"].numpy() if not self._flat else self._no_uvs
+        depth = np.empty(n, np.float32)
+        instance = np.empty(n, np.int32)
+        semantic = np.empty(n, np.int32)
+        color = np.empty((n, 3), np.uint8)
+        normal = np.empty((n, 3), np.float32)  # ours, not Open3D's buffer: the view can keep it without a copy
+        kernels.shade_hits(hit["geometry_ids"].numpy(), hit["t_hit"].numpy(), hit["primitive_ids"].numpy(), uvs,
+                           hit["primitive_normals"].numpy(), R, x, y, inv, self._miss, self._instance_lut, self._semantic_lut,
+                           self._face_start, self._corner_rgb, self._flat, AMBIENT, depth, instance, semantic, color, normal)
+        out = {"color": color.reshape(h, w, 3), "depth": depth.reshape(h, w), "instance": instance.reshape(h, w),
                "semantic": semantic.reshape(h, w), "normal": normal.reshape(h, w, 3)}
-        for a in (*out.values(), depth, instance, semantic, normal):
+        for a in (*out.values(), depth, instance, semantic, color, normal):
             a.setflags(write=False)  # fresh buffers nobody else holds: the view may keep them without a copy
         return RenderedView(camera=camera, **out)

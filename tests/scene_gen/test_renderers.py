@@ -61,6 +61,40 @@ def test_raycast_and_pyrender_agree_on_a_real_scene(scene_and_cameras):
         assert np.array_equal(b.color.any(axis=2) | (b.depth > 0), b.depth > 0)
 
 
+def test_raycast_images_match_an_independent_numpy_shading(scene_and_cameras):
+    """The compiled per-pixel loops against a plain formulation: unit rays, per-face albedo, headlight Lambert."""
+    from scene_gen.sensor.noise import incidence_cosine
+    from scene_gen.sensor.raycast import AMBIENT
+
+    scene, cams = scene_and_cameras
+    rc = make_renderer("raycast", scene)
+    g = rc.geometry
+    corners = np.concatenate([c[f] for c, f in zip(g.vertex_colors, g.faces, strict=True)]).astype(np.float64)  # (F, 3, 3)
+    for cam in cams[:2]:
+        view = rc.render(cam)
+        k = cam.intrinsics
+        u, v = np.meshgrid(np.arange(k.width), np.arange(k.height))
+        d = np.stack([(u - k.cx) / k.fx, (v - k.cy) / k.fy, np.ones(u.shape)], -1) @ cam.T_world_from_camera[:3, :3].T
+        hit = view.depth > 0
+        o3d = pytest.importorskip("open3d")
+        rays = np.concatenate([np.broadcast_to(cam.T_world_from_camera[:3, 3], d.shape), d], -1).astype(np.float32)
+        ans = rc._rs.cast_rays(o3d.core.Tensor(rays.reshape(-1, 6)))
+        gid, prim = ans["geometry_ids"].numpy().reshape(hit.shape), ans["primitive_ids"].numpy().reshape(hit.shape)
+        assert np.array_equal(hit, gid != 0xFFFFFFFF)
+        assert np.allclose(view.depth[hit], ans["t_hit"].numpy().reshape(hit.shape)[hit], atol=1e-6)
+        assert np.array_equal(view.instance[hit], g.instance_ids[gid[hit]])
+        assert np.array_equal(view.semantic[~hit], np.full((~hit).sum(), -1))
+        unit = d / np.linalg.norm(d, axis=-1, keepdims=True)
+        cos = np.abs(np.sum(view.normal * unit, axis=-1))
+        assert np.allclose(incidence_cosine(view)[hit], cos[hit], atol=1e-5)
+        c = corners[g.face_offset[gid[hit]] + prim[hit]]
+        b = ans["primitive_uvs"].numpy().reshape(*hit.shape, 2)[hit].astype(np.float64)
+        albedo = c[:, 0] + b[:, :1] * (c[:, 1] - c[:, 0]) + b[:, 1:] * (c[:, 2] - c[:, 0])  # barycentric
+        expect = albedo * (AMBIENT + (1 - AMBIENT) * cos[hit])[:, None]
+        assert np.abs(view.color[hit] - expect).max() <= 2.0  # 1/256 shade steps and rounding
+        assert not view.color[~hit].any() and not view.normal[~hit].any()
+
+
 def test_unknown_renderer_is_a_config_error(scene_and_cameras):
     with pytest.raises(ConfigError, match="raycast"):
         make_renderer("blender", scene_and_cameras[0])

@@ -1,0 +1,124 @@
+"""Per-pixel loops of the ray-casting renderer, compiled with numba (one pass over the image each).
+
+Numpy needs about ten whole-image passes (ray building, id lookups, shading, colour) and spends
+nearly as long in them as Open3D spends casting the rays; each loop here does its work in one
+pass, over image rows in parallel.
+Results equal the numpy formulation's: the same float32 operations in the same order.
+
+Compiled on first use and cached on disk (numba `cache=True`), so a new process loads them in
+milliseconds after the first run on a machine.
+"""
+
+from __future__ import annotations
+
+import os
+
+import numba
+import numpy as np
+
+if "NUMBA_THREADING_LAYER" not in os.environ:
+    # numba tries TBB first and warns when it finds Open3D's older TBB; its own work queue needs no library
+    numba.config.THREADING_LAYER = "workqueue"
+
+# rows run in parallel (numba threads; every pixel is independent, so the result does not depend on them)
+_JIT = {"cache": True, "nogil": True, "parallel": True, "fastmath": False, "boundscheck": False}
+
+
+@numba.njit(**_JIT)
+def build_rays(origin: np.ndarray, R: np.ndarray, x: np.ndarray, y: np.ndarray, out: np.ndarray) -> None:
+    """Fill `out` (H*W, 6) float32 with world rays [origin, R @ (x_u, y_v, 1)] of every pixel (row-major).
+
+    origin: (3,) float32 camera centre in the world; R: (3, 3) float32 world-from-camera rotation;
+    x: (W,) float32 (u - cx) / fx; y: (H,) float32 (v - cy) / fy. The directions are not unit length:
+    their camera z is 1, so Open3D's hit distance along them is the z-depth.
+    """
+    w, h = x.shape[0], y.shape[0]
+    for v in numba.prange(h):
+        yv = y[v]
+        b0, b1, b2 = yv * R[0, 1], yv * R[1, 1], yv * R[2, 1]
+        row = v * w
+        for u in range(w):
+            xu = x[u]
+            i = row + u
+            out[i, 0] = origin[0]
+            out[i, 1] = origin[1]
+            out[i, 2] = origin[2]
+            out[i, 3] = (xu * R[0, 0] + b0) + R[0, 2]
+            out[i, 4] = (xu * R[1, 0] + b1) + R[1, 2]
+            out[i, 5] = (xu * R[2, 0] + b2) + R[2, 2]
+
+
+@numba.njit(**_JIT)
+def shade_hits(gid: np.ndarray, t_hit: np.ndarray, prim: np.ndarray, uvs: np.ndarray, normal: np.ndarray,
+               R: np.ndarray, x: np.ndarray, y: np.ndarray, inv: np.ndarray, miss: int,
+               instance_lut: np.ndarray, semantic_lut: np.ndarray, face_start: np.ndarray,
+               corner_rgb: np.ndarray, flat: bool, ambient: float,
+               depth: np.ndarray, instance: np.ndarray, semantic: np.ndarray, color: np.ndarray,
+               normal_out: np.ndarray) -> None:
+    """Turn Open3D's per-ray hits into the rendered images (every output is (H*W, ...), row-major).
+
+    gid (N,) uint32 geometry ids (0xFFFFFFFF: nothing hit), t_hit (N,) float32, prim (N,) uint32
+    triangle index within its geometry, uvs (N, 2) float32 barycentrics, normal (N, 3) float32 world
+    normals. Ids >= `miss` read the luts' last ("miss") entry. corner_rgb: (F + 1, 3, 3) uint8 corner
+    colours of every face (last row black); `flat` takes the first corner's colour without
+    interpolation. Writes depth (N,) float32 z-depth (0 where nothing is hit), instance and semantic
+    (N,) int32, color (N, 3) uint8 (albedo under a headlight Lambert term, shaded in 1/256 steps) and
+    normal_out (N, 3) float32 (the normals, zero where nothing is hit), a buffer the caller owns.
+    """
+    h, w = y.shape[0], x.shape[0]
+    one_minus = np.float32(1.0 - ambient)
+    amb = np.float32(ambient)
+    for v in numba.prange(h):
+        for u in range(w):
+            i = v * w + u
+            g = gid[i]
+            hit = g < miss
+            e = g if hit else miss
+            instance[i] = instance_lut[e]
+            semantic[i] = semantic_lut[e]
+            if not hit:
+                depth[i] = np.float32(0.0)
+                color[i, 0] = 0
+                color[i, 1] = 0
+                color[i, 2] = 0
+                normal_out[i, 0] = np.float32(0.0)
+                normal_out[i, 1] = np.float32(0.0)
+                normal_out[i, 2] = np.float32(0.0)
+                continue
+            depth[i] = t_hit[i]
+            f = face_start[e] + prim[i]
+            n0, n1, n2 = normal[i, 0], normal[i, 1], normal[i, 2]
+            normal_out[i, 0], normal_out[i, 1], normal_out[i, 2] = n0, n1, n2
+            d0 = n0 * R[0, 0] + n1 * R[1, 0] + n2 * R[2, 0]
+            d1 = n0 * R[0, 1] + n1 * R[1, 1] + n2 * R[2, 1]
+            d2 = n0 * R[0, 2] + n1 * R[1, 2] + n2 * R[2, 2]
+            lam = abs(d0 * x[u] + d1 * y[v] + d2) * inv[v, u]
+            shade = np.int64(np.uint16((amb + one_minus * lam) * np.float32(256.0)))
+            for c in range(3):
+                if flat:
+                    a = np.int64(corner_rgb[f, 0, c])
+                else:
+                    c0 = np.float32(corner_rgb[f, 0, c])
+                    c1 = np.float32(corner_rgb[f, 1, c])
+                    c2 = np.float32(corner_rgb[f, 2, c])
+                    a = np.int64(np.uint8(c0 + uvs[i, 0] * (c1 - c0) + uvs[i, 1] * (c2 - c0) + np.float32(0.5)))
+                color[i, c] = np.uint8((a * shade + 128) >> 8)
+
+
+@numba.njit(**_JIT)
+def incidence_cosine(normal: np.ndarray, R: np.ndarray, x: np.ndarray, y: np.ndarray, inv: np.ndarray,
+                     out: np.ndarray) -> None:
+    """Fill `out` (H, W) float32 with |cos| between each pixel's world normal and its viewing ray.
+
+    normal: (H*W, 3) float32 world normals (row-major pixels); R, x, y and inv as in `shade_hits`
+    (the same expression: the renderer's headlight term and the noise model's grazing angle agree).
+    """
+    h, w = y.shape[0], x.shape[0]
+    for v in numba.prange(h):
+        for u in range(w):
+            i = v * w + u
+            n0, n1, n2 = normal[i, 0], normal[i, 1], normal[i, 2]
+            d0 = n0 * R[0, 0] + n1 * R[1, 0] + n2 * R[2, 0]
+            d1 = n0 * R[0, 1] + n1 * R[1, 1] + n2 * R[2, 1]
+            d2 = n0 * R[0, 2] + n1 * R[1, 2] + n2 * R[2, 2]
+            out[v, u] = abs(d0 * x[u] + d1 * y[v] + d2) * inv[v, u]
