@@ -29,8 +29,11 @@ class TsdfSettings:
     depth_max: depth beyond this (metres) is not integrated.
     min_views: a surface point must have been observed by at least this many views (each
         observation adds weight 1; Open3D keeps voxels whose weight exceeds its threshold).
-    block_count: initial hash-map capacity in 16^3-voxel blocks. Allocation costs about 0.2 ms and 82 kB per
-        block; a default scan of one table touches about 3000 (growing past it works but is slow).
+    block_resolution: voxels per block edge. Open3D integrates and extracts whole blocks, so small blocks
+        waste less work on voxels far from any surface: 8^3 blocks make a default scan's fusion about
+        twice as fast as 16^3 (the truncation band is 2 voxels wide, a 16^3 block 16).
+    block_count: initial hash-map capacity in blocks. Allocation costs about 5 us and 10 kB per 8^3 block;
+        a default scan of one table touches about 4000-6000 (growing past it works but is slow).
     device: Open3D device string, "CPU:0" or "CUDA:0".
     depth_filter: "bilateral" smooths each depth image before integration, edge-preserving, in inverse
         depth (the disparity domain, where stereo noise is uniform), like the RealSense SDK's spatial
@@ -45,7 +48,8 @@ class TsdfSettings:
     trunc_voxels: float = 2.0
     depth_max: float = 3.0
     min_views: int = 1
-    block_count: int = 4_000
+    block_resolution: int = 8
+    block_count: int = 8_000
     device: str = "CPU:0"
     depth_filter: str = "bilateral"
     filter_kernel: int = 5
@@ -58,6 +62,9 @@ class TsdfSettings:
             if not value > 0:
                 raise ContractError(f"TsdfSettings.{name} must be > 0, got {value}")
             object.__setattr__(self, name, value)
+        if int(self.block_resolution) < 2 or int(self.block_count) < 1:
+            raise ContractError(f"TsdfSettings.block_resolution must be >= 2 and block_count >= 1, got "
+                                f"{self.block_resolution} and {self.block_count}")
         if int(self.min_views) < 1:
             raise ContractError(f"TsdfSettings.min_views must be >= 1, got {self.min_views}")
         if self.depth_filter not in ("bilateral", "none"):
@@ -108,7 +115,7 @@ class TsdfFuser:
             attr_dtypes=(o3c.float32, o3c.float32, o3c.float32),
             attr_channels=((1), (1), (3)),
             voxel_size=settings.voxel_size,
-            block_resolution=16,
+            block_resolution=settings.block_resolution,
             block_count=settings.block_count,
             device=self._device,
         )
@@ -146,7 +153,9 @@ class TsdfFuser:
         color = o3d.t.geometry.Image(o3c.Tensor(view.color.astype(np.float32) / 255.0, device=self._device))
         intrinsic = o3c.Tensor(open3d_intrinsic_matrix(view.camera.intrinsics.K), o3c.float64)
         extrinsic = o3c.Tensor(view.camera.T_camera_from_world @ self._T_world_from_fusion, o3c.float64)
-        blocks = self._grid.compute_unique_block_coordinates(depth, intrinsic, extrinsic, 1.0, s.depth_max)
+        # blocks within the truncation band of the measured surface (Open3D's default allocates 8 voxels deep)
+        blocks = self._grid.compute_unique_block_coordinates(depth, intrinsic, extrinsic, 1.0, s.depth_max,
+                                                             s.trunc_voxels)
         self._grid.integrate(blocks, depth, color, intrinsic, extrinsic, 1.0, s.depth_max, s.trunc_voxels)
         self.num_integrated += 1
         return True
