@@ -3,13 +3,18 @@
     tabletop grasp plan --scene DIR/idN [--instances PRED.npz] --out GRASPS.json
     tabletop grasp validate --mesh FILE --grasps G.npy [--out R.json]          # M x 4 x 4, mesh frame
     tabletop grasp validate --scene DIR/idN [--grasps G.json|G.npy] [--instances PRED.npz] [--out R.json]
-    tabletop grasp validate --dataset DIR [--scenes N] [--classes graspable] [--out R.json]
+    tabletop grasp validate --dataset DIR [--instances PRED_DIR] [--scenes N] [--classes graspable] [--out R.json]
 
 Grippers: the parametric parallel jaw (`--gripper-opt max_opening=0.1 force_limit=40 ...`) or any MJCF
 gripper through its spec file (`--gripper SPEC.yaml`, see toolkit/grasp/mjcf_gripper.py). Planner and
 trial settings take KEY=VALUE overrides (`--planner antipodal=false`, `--trial lift_height=0.1
 sim.timestep=0.001`). Results: JSON (summary + one row per grasp) and CSV beside it; the summary table
 goes to stdout. Results are the same for any `--workers` and a given `--seed`.
+
+With `--dataset` and `--instances PRED_DIR`, every object is grasped from the predicted segment that
+covers it best (point IoU >= 0.25; one segment serves one object), so the lifted share measures what a
+robot would achieve from that segmentation; the rows then carry the segment's IoU, and objects without
+a segment fail as "not_segmented" or "merged".
 """
 
 from __future__ import annotations
@@ -292,7 +297,7 @@ def _run_dataset(args, gripper, geometry, trial, out, meta) -> int:
         if not classes:
             raise ConfigError("--classes must be graspable, all, or a comma-separated list of class names")
     ev = evaluate_scenes(refs, gripper, geometry, _planner(args), trial, workers=args.workers, seed=args.seed,
-                         classes=classes)
+                         classes=classes, predictions=args.instances)
     print(ev.table("class"))
     print()
     print(ev.table("group"))
@@ -300,7 +305,8 @@ def _run_dataset(args, gripper, geometry, trial, out, meta) -> int:
     print(f"{n} objects in {len(refs)} scenes in {time.perf_counter() - t0:.1f} s", file=sys.stderr)
     if out:
         record = {"format": "tabletop.grasp_evaluation", "version": 1, "meta": {**meta, "dataset": str(args.dataset),
-                  "scenes": len(refs), "classes": list(classes) if classes else "all"},
+                  "scenes": len(refs), "classes": list(classes) if classes else "all",
+                  "instances": str(args.instances) if args.instances else "ground_truth"},
                   "lifted": round(ev.success_rate(), 6), "objects": list(ev.rows)}
         write_json_atomic(out[0], record)
         import csv
@@ -308,6 +314,8 @@ def _run_dataset(args, gripper, geometry, trial, out, meta) -> int:
 
         buf = io.StringIO()
         keys = ["scene", "instance", "class", "group", "reason", "source", "score", "lift", "detail"]
+        if args.instances:
+            keys.insert(4, "iou")
         w = csv.DictWriter(buf, fieldnames=keys, lineterminator="\n", extrasaction="ignore")
         w.writeheader()
         for r in ev.rows:
@@ -348,7 +356,8 @@ def register_grasp(sub: argparse._SubParsersAction) -> None:
     va.add_argument("--scene", default=None, help="DIR/idN (DIR a dataset root), a sidecar folder or a scene.npz")
     va.add_argument("--dataset", default=None, help="a dataset root: plan and validate the best grasp per object")
     va.add_argument("--grasps", default=None, help="M x 4 x 4 poses (.npy; mesh frame with --mesh) or a plan .json")
-    va.add_argument("--instances", default=None, help="predicted instances to plan from (with --scene, no --grasps)")
+    va.add_argument("--instances", default=None, help="predicted instances to plan from: a .npz with --scene (no "
+                    "--grasps), or with --dataset a `tabletop segment` output folder (<scene>.npz per scene)")
     va.add_argument("--top", type=int, default=1, help="planned grasps validated per object (default 1)")
     va.add_argument("--out", default=None, help="output .json (a .csv is written beside it)")
     va.add_argument("--workers", type=int, default=1, help="worker processes (default 1); results do not depend on it")

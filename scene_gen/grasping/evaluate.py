@@ -136,31 +136,116 @@ class DatasetEvaluation:
         return sum(r["reason"] == "success" for r in rows) / max(len(rows), 1)
 
 
+#: A ground-truth object counts as segmented when a predicted instance covers it with at least this point IoU.
+MIN_SEGMENT_IOU = 0.25
+
+
+def match_segments(gt: np.ndarray, pred: np.ndarray, objects: Sequence[int],
+                   min_iou: float = MIN_SEGMENT_IOU) -> dict[int, tuple[int, float, str]]:
+    """Which predicted instance a robot would grasp each ground-truth object by.
+
+    gt, pred: (N,) instance ids of the same points (0 / -1: no object). For each id of `objects`:
+    (predicted id, point IoU, "") for the predicted instance with the highest IoU with it, or
+    (0, best IoU, reason) with reason "not_segmented" (no prediction reaches `min_iou`) or "merged"
+    (its best prediction is matched to another object with a higher IoU: one segment, one grasp).
+    """
+    gt, pred = np.asarray(gt, np.int64), np.asarray(pred, np.int64)
+    both = (gt > 0) & (pred > 0)
+    g_ids, g_size = np.unique(gt[gt > 0], return_counts=True)
+    p_ids, p_size = np.unique(pred[pred > 0], return_counts=True)
+    pairs, inter = np.unique(np.stack([gt[both], pred[both]], 1), axis=0, return_counts=True)
+    gsz, psz = dict(zip(g_ids.tolist(), g_size.tolist(), strict=True)), dict(zip(p_ids.tolist(), p_size.tolist(), strict=True))
+    best: dict[int, tuple[int, float]] = {}
+    for (g, q), n in zip(pairs.tolist(), inter.tolist(), strict=True):
+        iou = n / (gsz[g] + psz[q] - n)
+        if iou > best.get(g, (0, -1.0))[1] or (iou == best[g][1] and q < best[g][0]):
+            best[g] = (q, iou)
+    owner: dict[int, tuple[int, float]] = {}  # predicted id -> (gt id, iou) of its strongest claim
+    for g in sorted(objects):
+        q, iou = best.get(g, (0, 0.0))
+        if q and iou >= min_iou and iou > owner.get(q, (0, -1.0))[1]:
+            owner[q] = (g, iou)
+    out: dict[int, tuple[int, float, str]] = {}
+    for g in objects:
+        q, iou = best.get(g, (0, 0.0))
+        if not q or iou < min_iou:
+            out[g] = (0, iou, "not_segmented")
+        elif owner[q][0] != g:
+            out[g] = (0, iou, "merged")
+        else:
+            out[g] = (q, iou, "")
+    return out
+
+
+def _relabelled_by_prediction(cloud: Cloud, pred: Cloud, matches: dict[int, tuple[int, float, str]]) -> Cloud:
+    """The cloud with each matched object's points replaced by its predicted segment (other points: 0)."""
+    inst = np.zeros(len(cloud.instance), np.int64)
+    for g, (q, _, _) in matches.items():
+        if q:
+            inst[pred.instance == q] = g
+    return Cloud(cloud.xyz, inst, pred.source)
+
+
+def prediction_file(predictions: str | Path, scene_id: str) -> Path:
+    """`predictions/<scene_id>.npz` (a `tabletop segment` output folder); FormatError when missing."""
+    path = Path(predictions) / f"{scene_id}.npz"
+    if not path.is_file():
+        raise FormatError(f"{path}: no predicted instances for scene {scene_id} (run `tabletop segment` on the "
+                          f"dataset with --out {predictions})")
+    return path
+
+
 def evaluate_scene(ref: str | Path, gripper: GripperModel, geometry: GripperGeometry, planner: PlannerSettings,
                    trial: TrialSettings, seed: int = 0, cache_root: str | None = None,
-                   classes: Sequence[str] | None = None) -> tuple[list[dict], ValidationReport | None]:
-    """Plan (ground-truth instances) and validate the best grasp of each object of one scene, in this
-    process: (one row per object, the validation report or None when no object is of `classes`)."""
+                   classes: Sequence[str] | None = None,
+                   predictions: str | None = None) -> tuple[list[dict], ValidationReport | None]:
+    """Plan and validate the best grasp of each object of one scene, in this process: (one row per
+    object, the validation report or None when no object is of `classes`).
+
+    Ground-truth instances by default. With `predictions` (a `tabletop segment` folder), each object is
+    grasped from the predicted segment that covers it best (`match_segments`; the rows get its `iou`);
+    an object no segment covers fails as "not_segmented" or "merged", and the trial targets the object
+    the segment was matched to, so a grasp on a wrong or merged segment fails in simulation.
+    """
     cache = DecompositionCache(cache_root) if cache_root is not None else None
     files = resolve_scene(ref)
     world = load_scene_world(files, cache)
-    only = None
-    if classes is not None:
-        only = [o.instance_id for o in world.world.objects if o.label in classes]
-        if not only:
-            return [], None
-    planned = plan_scene_files(files, geometry, planner, cache=cache, only=only, world=world)
+    only = [o.instance_id for o in world.world.objects if classes is None or o.label in classes]
+    if not only:
+        return [], None
+    matches: dict[int, tuple[int, float, str]] = {}
+    if predictions is None:
+        planned = plan_scene_files(files, geometry, planner, cache=cache, only=only if classes else None, world=world)
+    else:
+        if files.cloud is None:
+            raise FormatError(f"{files.scene}: no fused cloud beside this scene to align predictions with")
+        cloud = load_cloud(files.cloud)
+        pred = load_instances(prediction_file(predictions, files.scene_id), cloud)
+        seen = set(np.unique(cloud.instance).tolist())
+        only = [g for g in only if g in seen]  # the objects the ground-truth evaluation plans for
+        matches = match_segments(cloud.instance, pred.instance, only)
+        segmented = [g for g in only if matches[g][0]]
+        relabelled = _relabelled_by_prediction(cloud, pred, matches)
+        plans = plan_scene(relabelled.xyz, relabelled.instance, geometry, planner,
+                           support_height=world.scene.table_top_height, instances=tuple(segmented)) if segmented else {}
+        # the trial targets the matched object (ground_truth=True: instance ids are the scene's own)
+        planned = PlannedScene(files, world, relabelled, plans, ground_truth=True)
     tasks = tasks_from_plans(planned, top=1)
     job = ValidationJob(world=world.world, gripper=gripper, tasks=tuple(tasks), settings=trial, seed=seed,
                         geometry=geometry)
     report = validate_many([job], 1)[0]
     by_instance = {t.info["instance"]: (t, r) for t, r in zip(report.tasks, report.results, strict=True)}
     rows = []
-    for iid in sorted(planned.plans):
+    for iid in sorted(set(planned.plans) | set(matches)):
         k = world.world.index_of(iid)
         cls = world.world.objects[k].label
         row = {"scene": files.scene_id, "instance": iid, "class": cls, "group": group_of(cls)}
-        if iid in by_instance:
+        if matches:
+            row["iou"] = round(float(matches[iid][1]), 6)
+        if matches and not matches[iid][0]:
+            row.update({"reason": matches[iid][2], "detail": f"best predicted segment IoU {matches[iid][1]:.2f}",
+                        "source": "", "score": None, "lift": None})
+        elif iid in by_instance:
             t, r = by_instance[iid]
             row.update({"reason": r.reason, "detail": r.detail, "source": t.info["source"],
                         "score": round(float(t.info["score"]), 6),
@@ -175,17 +260,21 @@ def evaluate_scene(ref: str | Path, gripper: GripperModel, geometry: GripperGeom
 def evaluate_scenes(refs: Sequence[str | Path], gripper: GripperModel, geometry: GripperGeometry,
                     planner: PlannerSettings | None = None, trial: TrialSettings | None = None,
                     workers: int = 1, seed: int = 0, cache: DecompositionCache | None = None,
-                    classes: Sequence[str] | None = None, progress=None) -> DatasetEvaluation:
+                    classes: Sequence[str] | None = None, progress=None,
+                    predictions: str | Path | None = None) -> DatasetEvaluation:
     """`evaluate_scene` for every scene, spread over `workers` processes (one scene per task); the rows
     are in scene order and the same for any worker count.
 
     `classes`: only objects of these class names are planned for and counted (all when None).
+    `predictions`: a `tabletop segment` output folder to plan from instead of ground-truth instances.
     `progress(scene_id)` is called as scenes finish.
     """
     planner = planner or PlannerSettings()
     trial = trial or TrialSettings()
     cache_root = str(cache.root) if cache is not None else None
-    args = [(ref, gripper, geometry, planner, trial, seed, cache_root, tuple(classes) if classes else None) for ref in refs]
+    pred = str(predictions) if predictions is not None else None
+    args = [(ref, gripper, geometry, planner, trial, seed, cache_root, tuple(classes) if classes else None, pred)
+            for ref in refs]
     outcomes: list = [None] * len(args)
     if workers <= 1 or len(args) <= 1:
         for i, a in enumerate(args):

@@ -193,26 +193,29 @@ def load_cloud(path: str | Path) -> Cloud:
 
 
 def load_instances(path: str | Path, cloud: Cloud | None) -> Cloud:
-    """Predicted instances: an .npz with `instance_label` (N,) ints (0 or -1: not an object) aligned with
-    the scene's cloud, and optionally its own `xyz` (N, 3) (then no scene cloud is needed)."""
+    """Predicted instances: an .npz with `instance_label` (N,) ints (0 or -1: not an object), or `instance`
+    as `tabletop segment` writes it, aligned with the scene's cloud, and optionally its own `xyz` (N, 3)
+    (then no scene cloud is needed)."""
     path = Path(path)
     try:
         with np.load(path, allow_pickle=False) as z:
             arrays = {k: z[k] for k in z.files}
     except (OSError, ValueError) as exc:
         raise FormatError(f"{path}: cannot read predicted instances ({exc})") from exc
-    if "instance_label" not in arrays:
-        raise FormatError(f"{path}: missing key 'instance_label' (N,) ints; keys found: {sorted(arrays)}")
-    inst = np.asarray(arrays["instance_label"])
+    key = "instance_label" if "instance_label" in arrays else "instance"
+    if key not in arrays:
+        raise FormatError(f"{path}: missing key 'instance_label' (or 'instance' of a `tabletop segment` output), "
+                          f"(N,) ints; keys found: {sorted(arrays)}")
+    inst = np.asarray(arrays[key])
     if inst.ndim != 1 or inst.dtype.kind not in "iu":
-        raise FormatError(f"{path}: instance_label must be a 1-D integer array, got {inst.dtype} {inst.shape}")
+        raise FormatError(f"{path}: {key} must be a 1-D integer array, got {inst.dtype} {inst.shape}")
     if "xyz" in arrays:
         xyz = np.asarray(arrays["xyz"], np.float64)
         if xyz.shape != (len(inst), 3):
             raise FormatError(f"{path}: xyz must be ({len(inst)}, 3) like instance_label, got {xyz.shape}")
     elif cloud is not None:
         if len(cloud.xyz) != len(inst):
-            raise FormatError(f"{path}: instance_label has {len(inst)} entries but the scene cloud {cloud.source} "
+            raise FormatError(f"{path}: {key} has {len(inst)} entries but the scene cloud {cloud.source} "
                               f"has {len(cloud.xyz)} points")
         xyz = cloud.xyz
     else:

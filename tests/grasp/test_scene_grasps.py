@@ -75,3 +75,48 @@ def test_fifty_vanilla_scenes_meet_the_bar(tmp_path_factory, monkeypatch):
     print(ev.table("class"))
     print(ev.table("group"))
     assert ev.success_rate() >= 0.8, ev.table("group")
+
+
+def test_match_segments_follows_point_iou():
+    from scene_gen.grasping.evaluate import match_segments
+
+    gt = np.array([1] * 10 + [2] * 10 + [3] * 4 + [0] * 6)
+    # object 1 whole (pred 5), objects 2 and 3 merged into pred 7, plus a stray segment on the table
+    pred = np.array([5] * 10 + [7] * 10 + [7] * 4 + [9] * 6)
+    m = match_segments(gt, pred, [1, 2, 3])
+    assert m[1] == (5, 1.0, "")
+    assert m[2][:2] == (7, 10 / 14) and m[2][2] == ""
+    assert m[3][0] == 0 and m[3][2] == "merged" and np.isclose(m[3][1], 4 / 14)
+    # nothing predicted: every object is unsegmented; a small overlap is below the IoU bar
+    assert all(v == (0, 0.0, "not_segmented") for v in match_segments(gt, np.zeros_like(gt), [1, 2, 3]).values())
+    sliver = np.where(np.arange(len(gt)) == 0, 4, 0)
+    assert match_segments(gt, sliver, [1])[1] == (0, 0.1, "not_segmented")
+
+
+def test_predicted_instances_equal_to_the_truth_give_the_truths_outcomes(grasp_dataset, tmp_path):
+    """Planning from a `tabletop segment` folder: perfect predictions reproduce the ground-truth rows; merging
+    two objects into one segment leaves one of them without a segment of its own."""
+    from loaders.toscene import read_scene
+
+    gripper = ParallelJawGripper().model()
+    geo = measure_gripper(gripper)
+    refs = dataset_scene_refs(grasp_dataset)[:2]
+    truth = evaluate_scenes(refs, gripper, geo, PlannerSettings(primitives=True))
+    perfect, merged = tmp_path / "perfect", tmp_path / "merged"
+    perfect.mkdir(), merged.mkdir()
+    for ref in refs:
+        files = resolve_scene(ref)
+        inst = read_scene(files.cloud, bbox_check="off").instance.astype(np.int32)
+        np.savez(perfect / f"{files.scene_id}.npz", instance=inst)
+        ids = sorted(set(np.unique(inst).tolist()) - {0, -1})
+        joined = np.where(inst == ids[1], ids[0], inst).astype(np.int32)
+        np.savez(merged / f"{files.scene_id}.npz", instance=joined)
+    same = evaluate_scenes(refs, gripper, geo, PlannerSettings(primitives=True), predictions=perfect)
+    strip = lambda rows: [{k: v for k, v in r.items() if k != "iou"} for r in rows]  # noqa: E731
+    assert strip(same.rows) == strip(truth.rows)
+    assert all(r["iou"] == 1.0 for r in same.rows)
+    worse = evaluate_scenes(refs, gripper, geo, PlannerSettings(primitives=True), predictions=merged)
+    assert len(worse.rows) == len(truth.rows)
+    # per scene one of the two joined objects loses its segment (merged, or below the IoU bar if it is small)
+    assert sum(r["reason"] in ("merged", "not_segmented") for r in worse.rows) == len(refs)
+    assert worse.success_rate() < truth.success_rate()
