@@ -177,3 +177,22 @@ def test_bad_inputs_are_one_line_errors(trained, tmp_path, capsys):
         == 2
     )
     assert "share the name 'id0'" in capsys.readouterr().err
+
+
+def test_save_records_each_scene_with_its_predictions(trained, tmp_path):
+    from rrd_readback import read_rrd, vecs
+
+    out, rrd = tmp_path / "pred", tmp_path / "seg.rrd"
+    assert segment(trained, out, "--save", str(rrd)) == 0
+    entities = read_rrd(rrd)
+    names = sorted(p.stem for p in out.glob("*.npz"))
+    assert names
+    for name in names:
+        pred = np.load(out / f"{name}.npz")
+        for part in ("rgb", "class", "instance"):
+            assert f"/world/{name}/prediction/{part}" in entities, sorted(entities)
+        logged = entities[f"/world/{name}/prediction/instance"]
+        ids = np.asarray(logged["Points3D:class_ids"]) if "Points3D:class_ids" in logged else None
+        assert ids is not None and np.array_equal(ids, pred["instance"])
+        assert len(vecs(logged["Points3D:positions"], 3)) == len(pred["semantic"])
+    assert json.loads((out / "segment.json").read_text())["recording"] == str(rrd)

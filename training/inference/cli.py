@@ -4,15 +4,19 @@ INPUT: TO-Scene .npz files, Pointcept scene folders, or folders searched recursi
 (files inside `meta_data/` and `sidecar/` folders are skipped). For each scene `<name>` the command
 writes `DIR/<name>.npz` in the prediction format of `training.evaluation.predictions` (raw ids, full
 resolution), which `tabletop evaluate --pred DIR --gt ...` reads, and finally `DIR/segment.json`
-(settings and per-scene counts).
+(settings and per-scene counts). `--save FILE.rrd` also records every scene's cloud for rerun: its
+colours, the predicted classes and the predicted instances (`world/<name>/prediction/{rgb,class,instance}`).
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import sys
 import time
 from pathlib import Path
+
+import numpy as np
 
 from loaders.pointcept import is_scene_folder
 from loaders.torch.dataset import load_sample
@@ -57,8 +61,29 @@ def scene_inputs(inputs: list[str]) -> list[tuple[str, Path]]:
     return list(dict.fromkeys(named))
 
 
-def run_segment(args: argparse.Namespace) -> int:
+def _segment_one(seg, name: str, path: Path, out: Path, rec) -> dict:
+    """Predict one scene, write `out/<name>.npz` (and log it to `rec` when given); its run record."""
+    from toolkit.taxonomy import class_name
     from training.evaluation.predictions import write_prediction
+
+    t0 = time.perf_counter()
+    sample = load_sample(path)
+    pred = seg.predict(sample["coord"], sample["color"])
+    write_prediction(out / f"{name}.npz", pred.semantic, pred.instance, pred.scores, pred.classes)
+    if rec is not None:
+        from toolkit.vis.rerun_log import log_labelled_cloud
+
+        names = {k + 1: class_name(int(c)) for k, c in enumerate(pred.classes)}
+        rgb = np.clip(np.rint(sample["color"]), 0, 255).astype(np.uint8)  # load_sample: float 0-255
+        log_labelled_cloud(rec, f"world/{name}/prediction", sample["coord"], color=rgb, semantic=pred.semantic,
+                           instance=pred.instance, instance_names=names)
+    print(f"{name}: {len(pred.semantic)} points ({pred.num_voxels} voxels), {len(pred.scores)} instances, "
+          f"{time.perf_counter() - t0:.2f} s", file=sys.stderr)
+    return {"name": name, "source": str(path), "points": len(pred.semantic), "voxels": pred.num_voxels,
+            "instances": len(pred.scores)}
+
+
+def run_segment(args: argparse.Namespace) -> int:
     from training.inference.segment import Segmenter
     from training.instances.clustering import ClusterConfig
     from training.instances.pipeline import InstanceConfig
@@ -75,26 +100,15 @@ def run_segment(args: argparse.Namespace) -> int:
         min_points=args.min_points,
     )
     seg = Segmenter.from_checkpoint(args.model, device=args.device, scorenet=args.scorenet, instances=cfg)
-    records = []
-    for name, path in scenes:
-        t0 = time.perf_counter()
-        sample = load_sample(path)
-        pred = seg.predict(sample["coord"], sample["color"])
-        write_prediction(out / f"{name}.npz", pred.semantic, pred.instance, pred.scores, pred.classes)
-        records.append(
-            {
-                "name": name,
-                "source": str(path),
-                "points": len(pred.semantic),
-                "voxels": pred.num_voxels,
-                "instances": len(pred.scores),
-            }
-        )
-        print(
-            f"{name}: {len(pred.semantic)} points ({pred.num_voxels} voxels), {len(pred.scores)} instances, "
-            f"{time.perf_counter() - t0:.2f} s",
-            file=sys.stderr,
-        )
+    with contextlib.ExitStack() as stack:
+        rec = None
+        if args.save:
+            from toolkit.vis.rerun_log import class_descriptions, log_annotations, log_world, open_recording
+
+            rec = stack.enter_context(open_recording(args.save))
+            log_world(rec)
+            log_annotations(rec, "world", class_descriptions())
+        records = [_segment_one(seg, name, path, out, rec) for name, path in scenes]
     write_json_atomic(
         out / "segment.json",
         {
@@ -108,6 +122,7 @@ def run_segment(args: argparse.Namespace) -> int:
             "nms_iou": args.nms_iou,
             "min_points": args.min_points,
             "scenes": records,
+            "recording": None if args.save is None else str(args.save),
         },
     )
     print(f"segmented {len(records)} scene(s) into {out}")
@@ -138,4 +153,6 @@ def register_segment(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument("--nms-iou", type=float, default=0.3, help="NMS mask-IoU threshold (default 0.3)")
     p.add_argument("--min-points", type=int, default=50, help="smallest instance, in voxels (default 50)")
+    p.add_argument("--save", default=None, metavar="FILE.rrd",
+                   help="also write a rerun recording of the clouds with predicted classes and instances")
     p.set_defaults(func=run_segment)
