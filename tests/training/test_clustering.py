@@ -95,6 +95,34 @@ def test_noisy_offsets_keep_ap50_above_090(crowd3):
     assert report.ap50 >= 0.9
 
 
+def test_instance_settings_scale_with_the_voxel_size(crowd3):
+    """A 1 cm model clusters its voxels with lengths x2.5 and sizes / 6.25; on ground truth voxelised at 1 cm
+    (and mapped back to every point) that gives AP50 >= 0.99 (the 4 mm defaults lose the small objects:
+    0.98 on these scenes); at 4 mm or finer the settings are the defaults."""
+    from loaders.torch.transforms import GridSample
+    from training.instances.pipeline import instance_config_for
+
+    assert instance_config_for(0.004) == InstanceConfig() and instance_config_for(0.002) == InstanceConfig()
+    cfg = instance_config_for(0.01)
+    assert np.isclose(cfg.clustering.original_radius, 2.5 * ClusterConfig().original_radius)
+    assert cfg.min_points == 8 and cfg.clustering.min_points == 8
+    matches = []
+    for f in crowd3:
+        d = np.load(f)
+        xyz, sem, inst = d["xyz"], d["semantic_label"].astype(np.int64), d["instance_label"].astype(np.int64)
+        vox = GridSample(0.01, return_inverse=True, random_point=False)(
+            {"coord": xyz, "segment_raw": sem, "instance": inst}, None)
+        vs, vi = vox["segment_raw"].astype(np.int64), vox["instance"].astype(np.int64)
+        offset, _ = offset_targets(vox["coord"].astype(np.float64), vi)
+        seg = LABEL_MAP.encode(vs)
+        seg[seg < 0] = 52
+        res = segment_instances(vox["coord"], seg, offset, OBJECTS, cfg=cfg)
+        full = res.instance[vox["inverse"]]
+        idx, off = csr_from_instance_labels(full, len(res))
+        matches.append(match_scene(sem, inst, idx, off, LABEL_MAP.decode(res.classes), res.scores, name=f.name))
+    assert evaluate_instances(matches).ap50 >= 0.99
+
+
 def test_dual_set_shifted_proposals_are_the_instances(crowd3):
     """PointGroup's shifted set alone recovers the instances; the original set is there too."""
     d = np.load(crowd3[0])

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import dataclasses
 import sys
 import time
 from pathlib import Path
@@ -20,6 +21,7 @@ import numpy as np
 
 from loaders.pointcept import is_scene_folder
 from loaders.torch.dataset import load_sample
+from toolkit.config import config_to_dict
 from toolkit.errors import ConfigError, FormatError
 from toolkit.io import ensure_writable_dir, write_json_atomic
 
@@ -85,21 +87,22 @@ def _segment_one(seg, name: str, path: Path, out: Path, rec) -> dict:
 
 def run_segment(args: argparse.Namespace) -> int:
     from training.inference.segment import Segmenter
-    from training.instances.clustering import ClusterConfig
-    from training.instances.pipeline import InstanceConfig
 
     if not 0.0 <= args.nms_iou <= 1.0:
         raise ConfigError(f"--nms-iou must be in [0, 1], got {args.nms_iou}")
-    if args.min_points < 1:
+    if args.min_points is not None and args.min_points < 1:
         raise ConfigError(f"--min-points must be >= 1, got {args.min_points}")
     scenes = scene_inputs(args.inputs)
     out = ensure_writable_dir(args.out)
-    cfg = InstanceConfig(
-        clustering=ClusterConfig(method=args.method, min_points=args.min_points),
-        nms_iou=args.nms_iou,
-        min_points=args.min_points,
-    )
-    seg = Segmenter.from_checkpoint(args.model, device=args.device, scorenet=args.scorenet, instances=cfg)
+    seg = Segmenter.from_checkpoint(args.model, device=args.device, scorenet=args.scorenet)
+    # the defaults scaled to the model's voxel size, then what the command line sets
+    cfg = seg.instances
+    cfg = dataclasses.replace(cfg, nms_iou=args.nms_iou,
+                              clustering=dataclasses.replace(cfg.clustering, method=args.method))
+    if args.min_points is not None:
+        cfg = dataclasses.replace(cfg, min_points=args.min_points,
+                                  clustering=dataclasses.replace(cfg.clustering, min_points=args.min_points))
+    seg = dataclasses.replace(seg, instances=cfg)
     with contextlib.ExitStack() as stack:
         rec = None
         if args.save:
@@ -120,7 +123,8 @@ def run_segment(args: argparse.Namespace) -> int:
             "voxel_size": seg.voxel_size,
             "method": args.method,
             "nms_iou": args.nms_iou,
-            "min_points": args.min_points,
+            "min_points": cfg.min_points,
+            "clustering": config_to_dict(cfg.clustering),
             "scenes": records,
             "recording": None if args.save is None else str(args.save),
         },
@@ -152,7 +156,8 @@ def register_segment(sub: argparse._SubParsersAction) -> None:
         "--method", default="boundary", choices=("boundary", "dual"), help="clustering (default boundary)"
     )
     p.add_argument("--nms-iou", type=float, default=0.3, help="NMS mask-IoU threshold (default 0.3)")
-    p.add_argument("--min-points", type=int, default=50, help="smallest instance, in voxels (default 50)")
+    p.add_argument("--min-points", type=int, default=None,
+                   help="smallest instance, in voxels (default 50 at 4 mm voxels, fewer for coarser models)")
     p.add_argument("--save", default=None, metavar="FILE.rrd",
                    help="also write a rerun recording of the clouds with predicted classes and instances")
     p.set_defaults(func=run_segment)

@@ -26,7 +26,12 @@ from loaders.torch.dataset import to_tensors
 from loaders.torch.transforms import GridSample
 from toolkit.errors import ConfigError, ContractError
 from training.devices import resolve_device as _resolve_device
-from training.instances.pipeline import InstanceConfig, object_classes_of, segment_from_outputs
+from training.instances.pipeline import (
+    InstanceConfig,
+    instance_config_for,
+    object_classes_of,
+    segment_from_outputs,
+)
 from training.instances.scorenet import ScoreNet
 
 
@@ -81,7 +86,10 @@ class Segmenter:
         scorenet: str | os.PathLike[str] | None = None,
         instances: InstanceConfig | None = None,
     ) -> Segmenter:
-        """Load a training checkpoint (training.checkpoint.load_model) and optionally a ScoreNet file."""
+        """Load a training checkpoint (training.checkpoint.load_model) and optionally a ScoreNet file.
+
+        `instances` defaults to the instance settings scaled to the model's voxel size (`instance_config_for`).
+        """
         from training.checkpoint import load_model
         from training.instances.scorenet import load_scorenet
 
@@ -94,7 +102,8 @@ class Segmenter:
                 f"{cfg.data.label_map!r} has {lm.num_classes}"
             )
         net = None if scorenet is None else load_scorenet(scorenet, device=dev)
-        return cls(model, lm, float(cfg.data.voxel_size), dev, net, instances or InstanceConfig())
+        voxel = float(cfg.data.voxel_size)
+        return cls(model, lm, voxel, dev, net, instances or instance_config_for(voxel))
 
     @torch.no_grad()
     def predict(self, coord: np.ndarray, color: np.ndarray) -> SceneOutput:

@@ -42,6 +42,30 @@ class InstanceConfig:
     min_points: int = field(default=50, metadata=in_range(1, 10_000_000))
 
 
+#: The voxel size (metres) the clustering and instance-size defaults are tuned for (TO-Scene's 4 mm).
+REFERENCE_VOXEL = 0.004
+
+
+def instance_config_for(voxel_size: float, base: InstanceConfig | None = None) -> InstanceConfig:
+    """`base` (default: the defaults) scaled to a model's voxel size.
+
+    Coarser voxels than 4 mm space the points further apart: the clustering lengths (boundary clamp,
+    dual-set radii) grow by s = voxel / 4 mm, and the smallest cluster and instance, counted in
+    voxels on a surface, shrink by s^2. At 4 mm or finer the settings are `base` unchanged.
+    """
+    import dataclasses
+
+    base = base or InstanceConfig()
+    s = max(float(voxel_size) / REFERENCE_VOXEL, 1.0)
+    if s == 1.0:
+        return base
+    c = base.clustering
+    clustering = dataclasses.replace(
+        c, radius_min=c.radius_min * s, radius_max=c.radius_max * s, original_radius=c.original_radius * s,
+        shifted_radius=c.shifted_radius * s, min_points=max(1, round(c.min_points / s**2)))
+    return dataclasses.replace(base, clustering=clustering, min_points=max(1, round(base.min_points / s**2)))
+
+
 def object_classes_of(label_map) -> np.ndarray:
     """(C,) bool: which training indices of a label map (loaders LoaderLabelMap) are tabletop objects."""
     raw = label_map.decode(np.arange(label_map.num_classes))
