@@ -13,7 +13,7 @@ every point). Three instance stages are then compared on the same outputs:
 * + ScoreNet/NMS: proposals of both clustering methods scored by a ScoreNet trained on the training scenes'
   features (training.instances.train_scorenet), NMS, class per instance as above.
 
-Prints mIoU (52 classes, and 53 as TO-Scene's released code counts it), and instance AP / AP50 / AP25
+Prints mIoU (52 classes, 53 as TO-Scene's released code counts it, and 52 + background), and instance AP / AP50 / AP25
 (ScanNet protocol) per row, and writes the table as JSON beside the first checkpoint.
 """
 
@@ -21,7 +21,6 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import json
 import time
 from pathlib import Path
 
@@ -32,6 +31,7 @@ from loaders.torch.collate import collate_points
 from loaders.torch.dataset import to_tensors
 from loaders.torch.transforms import GridSample
 from loaders.toscene import read_scene
+from toolkit.io import write_json_atomic
 from training.evaluation.instance import (
     InstanceEvalConfig,
     csr_from_instance_labels,
@@ -106,7 +106,9 @@ def run_variant(seg: Segmenter, cached, stage: str, scorenet=None):
                                    result.scores, InstanceEvalConfig(), name=scene.name))
     s52 = sem.scores_52()
     rep = evaluate_instances(matches, InstanceEvalConfig())
-    return {"miou52": s52.miou, "miou53_released": sem.released_miou()["53"], "ap": rep.ap, "ap50": rep.ap50,
+    s53 = sem.scores_with_background()
+    return {"miou52": s52.miou, "miou53_released": sem.released_miou()["53"], "miou52_plus_background": s53.miou,
+            "macc52": s52.macc, "oa52": s52.oa, "ap": rep.ap, "ap50": rep.ap50,
             "ap25": rep.ap25, "instance_seconds_per_scene": t / len(cached)}
 
 
@@ -139,10 +141,10 @@ def main() -> None:
             r.update(model=str(ckpt), stage=label)
             rows.append(r)
             print(f"{Path(ckpt).parent.parent.name:<14} {label:<16} mIoU52 {r['miou52']:.4f}  mIoU53(rel) "
-                  f"{r['miou53_released']:.4f}  AP {r['ap']:.4f}  AP50 {r['ap50']:.4f}  AP25 {r['ap25']:.4f}  "
+                  f"{r['miou53_released']:.4f}  mIoU52+bg {r['miou52_plus_background']:.4f}  AP {r['ap']:.4f}  AP50 {r['ap50']:.4f}  AP25 {r['ap25']:.4f}  "
                   f"({r['instance_seconds_per_scene'] * 1e3:.0f} ms/scene)", flush=True)
     out = Path(args.model[0]).parent.parent / "ablation.json"
-    out.write_text(json.dumps({"val_scenes": len(val), "train_scenes": len(train), "rows": rows}, indent=2))
+    write_json_atomic(out, {"val_scenes": len(val), "train_scenes": len(train), "rows": rows})
     print(f"wrote {out}")
 
 
