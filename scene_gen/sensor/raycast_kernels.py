@@ -24,6 +24,16 @@ if "NUMBA_THREADING_LAYER" not in os.environ:
 _JIT = {"cache": True, "nogil": True, "parallel": True, "fastmath": False, "boundscheck": False}
 
 
+@numba.njit(cache=True, inline="always")
+def _view_cosine(n0, n1, n2, R, xu, yv, iv):
+    """|cos| between the world normal (n0, n1, n2) and the viewing ray of the pixel with camera-frame
+    direction (xu, yv, 1) and 1 / |(xu, yv, 1)| = iv: |(R^T n) . (xu, yv, 1)| * iv, in float32."""
+    d0 = n0 * R[0, 0] + n1 * R[1, 0] + n2 * R[2, 0]
+    d1 = n0 * R[0, 1] + n1 * R[1, 1] + n2 * R[2, 1]
+    d2 = n0 * R[0, 2] + n1 * R[1, 2] + n2 * R[2, 2]
+    return abs(d0 * xu + d1 * yv + d2) * iv
+
+
 @numba.njit(**_JIT)
 def build_rays(origin: np.ndarray, R: np.ndarray, x: np.ndarray, y: np.ndarray, out: np.ndarray) -> None:
     """Fill `out` (H*W, 6) float32 with world rays [origin, R @ (x_u, y_v, 1)] of every pixel (row-major).
@@ -89,10 +99,7 @@ def shade_hits(gid: np.ndarray, t_hit: np.ndarray, prim: np.ndarray, uvs: np.nda
             f = face_start[e] + prim[i]
             n0, n1, n2 = normal[i, 0], normal[i, 1], normal[i, 2]
             normal_out[i, 0], normal_out[i, 1], normal_out[i, 2] = n0, n1, n2
-            d0 = n0 * R[0, 0] + n1 * R[1, 0] + n2 * R[2, 0]
-            d1 = n0 * R[0, 1] + n1 * R[1, 1] + n2 * R[2, 1]
-            d2 = n0 * R[0, 2] + n1 * R[1, 2] + n2 * R[2, 2]
-            lam = abs(d0 * x[u] + d1 * y[v] + d2) * inv[v, u]
+            lam = _view_cosine(n0, n1, n2, R, x[u], y[v], inv[v, u])
             shade = np.int64(np.uint16((amb + one_minus * lam) * np.float32(256.0)))
             for c in range(3):
                 if flat:
@@ -111,14 +118,10 @@ def incidence_cosine(normal: np.ndarray, R: np.ndarray, x: np.ndarray, y: np.nda
     """Fill `out` (H, W) float32 with |cos| between each pixel's world normal and its viewing ray.
 
     normal: (H*W, 3) float32 world normals (row-major pixels); R, x, y and inv as in `shade_hits`
-    (the same expression: the renderer's headlight term and the noise model's grazing angle agree).
+    (the same `_view_cosine`: the renderer's headlight term and the noise model's grazing angle agree).
     """
     h, w = y.shape[0], x.shape[0]
     for v in numba.prange(h):
         for u in range(w):
             i = v * w + u
-            n0, n1, n2 = normal[i, 0], normal[i, 1], normal[i, 2]
-            d0 = n0 * R[0, 0] + n1 * R[1, 0] + n2 * R[2, 0]
-            d1 = n0 * R[0, 1] + n1 * R[1, 1] + n2 * R[2, 1]
-            d2 = n0 * R[0, 2] + n1 * R[1, 2] + n2 * R[2, 2]
-            out[v, u] = abs(d0 * x[u] + d1 * y[v] + d2) * inv[v, u]
+            out[v, u] = _view_cosine(normal[i, 0], normal[i, 1], normal[i, 2], R, x[u], y[v], inv[v, u])
