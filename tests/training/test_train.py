@@ -66,6 +66,21 @@ def test_resume_continues_the_same_loss_curve_exactly(runs):
     assert [r["lr"] for r in b] == [0.05, 0.05, 0.025, 0.025, 0.0125, 0.0125]
 
 
+def test_tensorboard_events_hold_the_csv_scalars(runs):
+    """With the `tensorboard` extra, every metric of every epoch is also a TensorBoard scalar (same values)."""
+    pytest.importorskip("tensorboard")
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+    out = runs["full"].out_dir
+    acc = EventAccumulator(str(out / "tensorboard"))
+    acc.Reload()
+    rows = read_metrics(out / "metrics.csv")
+    for key in ("train_loss", "train_seg", "lr", "val_miou"):
+        events = acc.Scalars(key)
+        assert [e.step for e in events] == [int(r["epoch"]) for r in rows]
+        assert np.allclose([e.value for e in events], [r[key] for r in rows], rtol=1e-6), key
+
+
 def test_dataloader_workers_do_not_change_the_run(runs):
     """Samples depend only on (seed, epoch, index): two worker processes give the same losses."""
     res = train(_cfg(runs["scenes"], "train.epochs=2", "data.num_workers=2"), runs["tmp"] / "workers")
