@@ -228,3 +228,14 @@ def test_overfits_one_generated_scene_to_miou_090(tmp_path):
     ])
     res = train(cfg, tmp_path / "run")
     assert res.best_miou >= 0.9, res.metrics[-1]
+
+
+@pytest.mark.parametrize("name", sorted(p.name for p in (ROOT / "training" / "configs").glob("*.yaml")))
+def test_shipped_configs_load_and_build_their_model(name):
+    from training.config import with_num_classes
+    from training.models import build_model
+
+    cfg = with_num_classes(load_train_config(ROOT / "training" / "configs" / name), 53)
+    model = build_model(cfg.model)
+    assert sum(p.numel() for p in model.parameters()) > 0
+    assert cfg.model.mnfs  # every shipped recipe is the paper's method
