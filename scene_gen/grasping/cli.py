@@ -1,8 +1,9 @@
 """`tabletop grasp plan | validate`: plan grasps on generated scenes and validate them in MuJoCo.
 
-    tabletop grasp plan --scene DIR/idN [--instances PRED.npz] --out GRASPS.json
+    tabletop grasp plan --scene DIR/idN [--instances PRED.npz] --out GRASPS.json [--save FILE.rrd]
     tabletop grasp validate --mesh FILE --grasps G.npy [--out R.json]          # M x 4 x 4, mesh frame
     tabletop grasp validate --scene DIR/idN [--grasps G.json|G.npy] [--instances PRED.npz] [--out R.json]
+                            [--save FILE.rrd]
     tabletop grasp validate --dataset DIR [--instances PRED_DIR] [--scenes N] [--classes graspable] [--out R.json]
 
 Grippers: the parametric parallel jaw (`--gripper-opt max_opening=0.1 force_limit=40 ...`) or any MJCF
@@ -83,6 +84,28 @@ def _out_paths(out: str) -> tuple[Path, Path]:
     return p, p.with_suffix(".csv")
 
 
+def save_grasp_recording(save: str | Path, cloud, grasps: list[tuple[object, str, tuple[int, ...]]], geometry,
+                         names: dict[int, str] | None = None) -> None:
+    """A rerun recording (`--save`) of a scene cloud coloured by instance and of grasps drawn as the
+    gripper's boxes: `world/cloud/instance`, `world/grasps/g<k>`. grasps: (T_world_from_grasp, label, colour)."""
+    import numpy as np
+
+    from toolkit.vis.rerun_log import log_grasps, log_labelled_cloud, log_world, open_recording
+
+    with open_recording(save) as rec:
+        log_world(rec)
+        log_labelled_cloud(rec, "world/cloud", np.asarray(cloud.xyz, np.float32),
+                           instance=np.asarray(cloud.instance, np.int64), instance_names=names)
+        if grasps:
+            log_grasps(rec, "world/grasps", np.stack([np.asarray(g[0], np.float64) for g in grasps]), geometry.boxes,
+                       labels=[g[1] for g in grasps], colors=[g[2] for g in grasps])
+    print(f"wrote {save}", file=sys.stderr)
+
+
+def _instance_names(world) -> dict[int, str]:
+    return {o.instance_id: o.label for o in world.world.objects}
+
+
 # ---------------------------------------------------------------------------------------- plan
 
 
@@ -146,6 +169,13 @@ def _run_plan(args: argparse.Namespace) -> int:
     record = plan_record(planned, gripper.name, settings, args.top)
     write_json_atomic(out, record)
     write_text_atomic(out_csv, _plan_csv(record))
+    if args.save:
+        from toolkit.vis.rerun_log import GRASP_PLANNED
+
+        grasps = [(g["pose"], f"instance {o['instance']} {o['class']} #{r} {g['source']} score {g['score']:.2f}",
+                   GRASP_PLANNED) for o in record["objects"] for r, g in enumerate(o["grasps"])]
+        save_grasp_recording(args.save, planned.cloud, grasps, geometry,
+                             _instance_names(planned.world) if planned.ground_truth else None)
     n = sum(1 for o in record["objects"] if o["grasps"])
     print(f"{planned.files.scene_id}: grasps for {n} of {len(record['objects'])} objects -> {out} (and {out_csv.name})")
     return 0
@@ -212,6 +242,8 @@ def _run_validate(args: argparse.Namespace) -> int:
     given = [k for k in ("mesh", "scene", "dataset") if getattr(args, k)]
     if len(given) != 1:
         raise ConfigError("give exactly one of --mesh, --scene or --dataset")
+    if args.save and not args.scene:
+        raise ConfigError("--save draws the grasps in their scene: it needs --scene")
     out = _out_paths(args.out) if args.out else None
     gripper, geometry = _gripper(args)
     trial = _trial(args)
@@ -237,7 +269,7 @@ def _run_validate(args: argparse.Namespace) -> int:
         meta.update({"mesh": str(args.mesh), "T_world_from_mesh": np.round(T_world_mesh, 9).tolist()})
     else:
         from scene_gen.grasping.evaluate import plan_scene_files, tasks_from_plans
-        from scene_gen.grasping.scene_model import load_scene_world, resolve_scene
+        from scene_gen.grasping.scene_model import load_instances, load_scene_world, resolve_scene
 
         files = resolve_scene(args.scene)
         sw = load_scene_world(files)
@@ -259,6 +291,16 @@ def _run_validate(args: argparse.Namespace) -> int:
         meta.update({"scene": files.scene_id, "convex_fallback": list(sw.convex_fallback)})
     report = validate(job, args.workers)
     record = results_record([report], meta)
+    if args.save:
+        from scene_gen.grasping.scene_model import load_cloud
+        from toolkit.vis.rerun_log import GRASP_FAILURE, GRASP_SUCCESS
+
+        cloud = load_instances(args.instances, None if files.cloud is None else load_cloud(files.cloud)) \
+            if args.instances else load_cloud(files.cloud)
+        grasps = [(t.pose, f"{t.info.get('class') or 'grasp'} #{t.index}: {r.reason}",
+                   GRASP_SUCCESS if r.reason == "success" else GRASP_FAILURE)
+                  for t, r in zip(report.tasks, report.results, strict=True)]
+        save_grasp_recording(args.save, cloud, grasps, geometry, _instance_names(sw))
     if out:
         write_json_atomic(out[0], record)
         write_results_csv(out[1], [report])
@@ -348,6 +390,7 @@ def register_grasp(sub: argparse._SubParsersAction) -> None:
     pl.add_argument("--out", required=True, help="output .json (a .csv of the grasps is written beside it)")
     pl.add_argument("--top", type=int, default=10, help="grasps written per object (default 10)")
     pl.add_argument("--instance", type=int, action="append", default=[], help="plan only this instance id (repeatable)")
+    pl.add_argument("--save", default=None, metavar="FILE.rrd", help="also write a rerun recording of the cloud and grasps")
     _common(pl)
     pl.set_defaults(func=_run_plan)
 
@@ -360,6 +403,8 @@ def register_grasp(sub: argparse._SubParsersAction) -> None:
                     "--grasps), or with --dataset a `tabletop segment` output folder (<scene>.npz per scene)")
     va.add_argument("--top", type=int, default=1, help="planned grasps validated per object (default 1)")
     va.add_argument("--out", default=None, help="output .json (a .csv is written beside it)")
+    va.add_argument("--save", default=None, metavar="FILE.rrd",
+                    help="--scene: also write a rerun recording of the cloud and the grasps, coloured by outcome")
     va.add_argument("--workers", type=int, default=1, help="worker processes (default 1); results do not depend on it")
     va.add_argument("--trial", nargs="*", default=[], metavar="KEY=VALUE", help="trial settings (TrialSettings)")
     va.add_argument("--shake", action="store_true", help="shake the lifted object")

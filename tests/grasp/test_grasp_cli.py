@@ -58,6 +58,37 @@ def test_validate_plans_by_itself_and_the_dataset_mode(grasp_dataset, tmp_path, 
     assert 0.0 <= ev["lifted"] <= 1.0 and len(ev["objects"]) == len(list(csv.DictReader((tmp_path / "d.csv").open())))
 
 
+def test_save_records_the_cloud_and_each_grasp_at_its_pose(grasp_dataset, tmp_path, capsys):
+    from rrd_readback import read_rrd, vecs
+
+    plan, rrd_plan, rrd_val = tmp_path / "plan.json", tmp_path / "plan.rrd", tmp_path / "val.rrd"
+    code, _, _ = _run(capsys, "plan", "--scene", grasp_dataset / "id0", "--out", plan, "--top", "2", "--save", rrd_plan)
+    assert code == 0
+    grasps = [g for o in json.loads(plan.read_text())["objects"] for g in o["grasps"]]
+    entities = read_rrd(rrd_plan)
+    assert "/world/cloud/instance" in entities
+    for k, g in enumerate(grasps):
+        pose = entities[f"/world/grasps/g{k}"]
+        T = np.asarray(g["pose"])
+        assert np.allclose(vecs(pose["Transform3D:translation"], 3)[0], T[:3, 3], atol=1e-6)
+        assert np.allclose(vecs(pose["Transform3D:mat3x3"], 9)[0].reshape(3, 3, order="F"), T[:3, :3], atol=1e-6)
+        assert "Boxes3D:half_sizes" in entities[f"/world/grasps/g{k}/gripper"]
+    assert f"/world/grasps/g{len(grasps)}" not in entities
+    code, _, _ = _run(capsys, "validate", "--scene", grasp_dataset / "id0", "--grasps", plan, "--save", rrd_val,
+                      "--out", tmp_path / "val.json")
+    assert code == 0
+    from toolkit.vis.rerun_log import GRASP_FAILURE, GRASP_SUCCESS
+
+    packed = lambda c: (c[0] << 24) | (c[1] << 16) | (c[2] << 8) | 255  # noqa: E731 (rerun's RGBA u32)
+    trials = json.loads((tmp_path / "val.json").read_text())["trials"]
+    logged = read_rrd(rrd_val)
+    for k, t in enumerate(trials):
+        colour = int(np.asarray(logged[f"/world/grasps/g{k}/gripper"]["Boxes3D:colors"])[0])
+        assert colour == packed(GRASP_SUCCESS if t["reason"] == "success" else GRASP_FAILURE)
+    code, _, err = _run(capsys, "validate", "--dataset", grasp_dataset, "--save", tmp_path / "x.rrd")
+    assert code == 2 and "needs --scene" in err and not (tmp_path / "x.rrd").exists()
+
+
 def test_validate_a_mesh_file(tmp_path, capsys):
     box = trimesh.creation.box([0.05, 0.07, 0.1])  # centred at the origin of its file's frame
     mesh = tmp_path / "box.stl"

@@ -1,5 +1,6 @@
 """Rerun logging primitives for plain numpy data: meshes, posed pinhole cameras with their images,
-labelled point clouds, axis-aligned boxes and the annotation contexts that name and colour labels.
+labelled point clouds, axis-aligned boxes, grasps (a gripper's boxes at its poses) and the annotation
+contexts that name and colour labels.
 
 Nothing here knows about scenes or datasets; callers pass arrays in the project's conventions
 (`toolkit.conventions`): world frame, metres, z up; OpenCV cameras. rerun (distribution `rerun-sdk`,
@@ -315,6 +316,40 @@ def log_boxes(rec: rerun.RecordingStream, path: str, boxes: Any, labels: Sequenc
     if len(labels) != len(b):
         raise ContractError(f"{owner}: {len(labels)} labels for {len(b)} boxes")
     rec.log(path, rr.Boxes3D(centers=b[:, 0:3], sizes=b[:, 3:6], class_ids=cls, labels=list(labels)), static=True)
+
+
+#: Grasp colours: a successful trial, a failed one, and a planned grasp that was not simulated.
+GRASP_SUCCESS: Final[Color] = (40, 200, 80)
+GRASP_FAILURE: Final[Color] = (220, 50, 50)
+GRASP_PLANNED: Final[Color] = (70, 140, 255)
+
+
+def log_grasps(rec: rerun.RecordingStream, path: str, poses: Any, boxes: Any, labels: Sequence[str] | None = None,
+               colors: Sequence[Color] | None = None) -> list[str]:
+    """Grasps drawn as the gripper's collision boxes at each pose: entity `path/g<k>` holds the pose
+    (rr.Transform3D of T_world_from_grasp, grasp frame of `toolkit.grasp.frames`: TCP origin, +z approach,
+    +x closing) and `path/g<k>/gripper` the boxes (K, 2, 3) (min, max corners in the grasp frame, metres,
+    as `GripperGeometry.boxes`). labels/colors: one per grasp (default "grasp k", GRASP_PLANNED).
+    Returns the pose entities."""
+    rr = rerun_module()
+    owner = f"log_grasps({path!r})"
+    P = as_array(owner, "poses", np.asarray(poses).reshape(-1, 4, 4), np.float64, (None, 4, 4))
+    b = as_array(owner, "boxes", boxes, np.float64, (None, 2, 3))
+    if labels is not None and len(labels) != len(P):
+        raise ContractError(f"{owner}: {len(labels)} labels for {len(P)} grasps")
+    if colors is not None and len(colors) != len(P):
+        raise ContractError(f"{owner}: {len(colors)} colours for {len(P)} grasps")
+    paths = []
+    for k, T in enumerate(P):
+        T = as_pose(owner, f"poses[{k}]", T)
+        entity = f"{path}/g{k}"
+        rec.log(entity, rr.Transform3D(translation=T[:3, 3], mat3x3=T[:3, :3]), static=True)
+        color = colors[k] if colors is not None else GRASP_PLANNED
+        label = labels[k] if labels is not None else f"grasp {k}"
+        rec.log(f"{entity}/gripper", rr.Boxes3D(mins=b[:, 0], sizes=b[:, 1] - b[:, 0], colors=[color] * len(b),
+                                                labels=[label] + [""] * (len(b) - 1)), static=True)
+        paths.append(entity)
+    return paths
 
 
 def log_text(rec: rerun.RecordingStream, path: str, markdown: str) -> None:
