@@ -116,6 +116,7 @@ class DatasetEvaluation:
         from toolkit.grasp.trial import REASONS
 
         cols = ["no_grasp", *REASONS[1:]]
+        cols += [c for c in ("not_segmented", "merged") if any(r["reason"] == c for r in self.rows)]  # predicted
         by: dict[str, list[dict]] = {}
         for r in self.rows:
             if classes is not None and r["class"] not in classes:

@@ -120,3 +120,5 @@ def test_predicted_instances_equal_to_the_truth_give_the_truths_outcomes(grasp_d
     # per scene one of the two joined objects loses its segment (merged, or below the IoU bar if it is small)
     assert sum(r["reason"] in ("merged", "not_segmented") for r in worse.rows) == len(refs)
     assert worse.success_rate() < truth.success_rate()
+    header = worse.table("class").splitlines()[0].split()
+    assert ("merged" in header or "not_segmented" in header) and "merged" not in truth.table("class")

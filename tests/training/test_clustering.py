@@ -308,3 +308,29 @@ def test_from_labels_majority_class_and_select():
     assert len(s) == 1 and s.members(0).tolist() == [0, 1, 2]
     both = Proposals.concat([p, s])
     assert both.sizes.tolist() == [2, 3, 3]
+
+
+def test_class_agnostic_clustering_keeps_an_object_whole_across_a_class_split(crowd3):
+    """An object whose points the network splits over two classes is two clusters per class, one when
+    clustering ignores classes; the cluster then takes its majority class."""
+    from training.instances.pipeline import majority_classes
+
+    d = np.load(crowd3[0])
+    xyz, sem, inst = d["xyz"], d["semantic_label"].astype(np.int64), d["instance_label"].astype(np.int64)
+    offset, _ = offset_targets(xyz, inst)
+    seg = LABEL_MAP.encode(sem)
+    seg[seg < 0] = 52
+    target = int(np.bincount(inst[inst > 0]).argmax())  # the largest object
+    pts = np.flatnonzero(inst == target)
+    wrong = (int(seg[pts[0]]) + 1) % 52
+    split = seg.copy()
+    split[pts[: len(pts) // 3]] = wrong  # a third of it predicted as another tabletop class
+    for agnostic, pieces in ((False, 2), (True, 1)):
+        cfg = ClusterConfig(class_agnostic=agnostic)
+        props = proposals_for_objects(xyz, split, offset, OBJECTS, cfg)
+        covering = [j for j in range(len(props)) if np.isin(props.indices[props.offsets[j]:props.offsets[j + 1]], pts).mean() > 0.9]
+        assert len(covering) == pieces, (agnostic, len(covering))
+        if agnostic:
+            assert props.classes[covering[0]] == seg[pts[-1]]  # the majority (two thirds) class
+    assert majority_classes(np.array([0, 1, 2, 3, 4]), np.array([0, 3, 5]), np.array([7, 7, 2, 5, 5])).tolist() == [7, 5]
+    assert majority_classes(np.array([0, 1]), np.array([0, 2]), np.array([3, 1])).tolist() == [1]

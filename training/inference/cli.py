@@ -97,8 +97,8 @@ def run_segment(args: argparse.Namespace) -> int:
     seg = Segmenter.from_checkpoint(args.model, device=args.device, scorenet=args.scorenet)
     # the defaults scaled to the model's voxel size, then what the command line sets
     cfg = seg.instances
-    cfg = dataclasses.replace(cfg, nms_iou=args.nms_iou,
-                              clustering=dataclasses.replace(cfg.clustering, method=args.method))
+    cfg = dataclasses.replace(cfg, nms_iou=args.nms_iou, clustering=dataclasses.replace(
+        cfg.clustering, method=args.method, class_agnostic=args.class_agnostic))
     if args.min_points is not None:
         cfg = dataclasses.replace(cfg, min_points=args.min_points,
                                   clustering=dataclasses.replace(cfg.clustering, min_points=args.min_points))
@@ -156,6 +156,8 @@ def register_segment(sub: argparse._SubParsersAction) -> None:
         "--method", default="boundary", choices=("boundary", "dual"), help="clustering (default boundary)"
     )
     p.add_argument("--nms-iou", type=float, default=0.3, help="NMS mask-IoU threshold (default 0.3)")
+    p.add_argument("--class-agnostic", action="store_true",
+                   help="cluster object points whatever their predicted class (instances take the majority class)")
     p.add_argument("--min-points", type=int, default=None,
                    help="smallest instance, in voxels (default 50 at 4 mm voxels, fewer for coarser models)")
     p.add_argument("--save", default=None, metavar="FILE.rrd",

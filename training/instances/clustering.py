@@ -63,6 +63,9 @@ class ClusterConfig:
         shifted_radius: dual-set linking radius on the shifted coordinates.
         max_neighbours: neighbours examined per graph node (bounds memory and time).
         merge_cell: edge of the cells whose points merge into one graph node (see graph.py).
+        class_agnostic: cluster all object points together, whatever their predicted class, and give each
+            cluster the majority class of its points; an object whose points the network splits between
+            classes then stays one instance (otherwise clusters never cross a class).
     """
 
     method: Literal["boundary", "dual"] = "boundary"
@@ -78,6 +81,7 @@ class ClusterConfig:
         default=12, metadata=check(lambda v: 4 <= v <= 1024, "an integer in [4, 1024]")
     )
     merge_cell: float = field(default=DEFAULT_CELL, metadata=positive())
+    class_agnostic: bool = False
 
     def validate(self) -> None:
         if self.radius_min > self.radius_max:

@@ -87,8 +87,23 @@ def proposals_for_objects(
     obj = np.zeros(n, bool)
     obj[valid] = object_classes[semantic[valid]]
     pts = np.flatnonzero(obj)
-    sub = cluster_points(np.asarray(coord)[pts], semantic[pts], np.asarray(offset)[pts], cfg)
-    return Proposals(n, pts[sub.indices], sub.offsets, sub.classes, sub.scores, sub.source)
+    groups = np.zeros(len(pts), np.int64) if cfg.class_agnostic else semantic[pts]
+    sub = cluster_points(np.asarray(coord)[pts], groups, np.asarray(offset)[pts], cfg)
+    classes = majority_classes(sub.indices, sub.offsets, semantic[pts]) if cfg.class_agnostic else sub.classes
+    return Proposals(n, pts[sub.indices], sub.offsets, classes, sub.scores, sub.source)
+
+
+def majority_classes(indices: np.ndarray, offsets: np.ndarray, point_class: np.ndarray) -> np.ndarray:
+    """(K,) int64 the most frequent class among each CSR group's points (ties: the smallest class)."""
+    k = len(offsets) - 1
+    if k == 0:
+        return np.zeros(0, np.int64)
+    owner = np.repeat(np.arange(k), np.diff(offsets))
+    cls = np.asarray(point_class, np.int64)[indices]
+    pairs, counts = np.unique(np.stack([owner, cls], 1), axis=0, return_counts=True)
+    order = np.lexsort((pairs[:, 1], -counts, pairs[:, 0]))  # per owner: most points first, then class id
+    first = order[np.r_[True, pairs[order, 0][1:] != pairs[order, 0][:-1]]]
+    return pairs[first, 1].astype(np.int64)
 
 
 def mean_confidence(proposals: Proposals, confidence: np.ndarray) -> np.ndarray:
