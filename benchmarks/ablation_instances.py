@@ -11,7 +11,9 @@ every point). Three instance stages are then compared on the same outputs:
 * + clustering: the paper's boundary clustering on the offset-shifted points, scored by mean confidence,
   NMS; each instance's points take its class (the instance keeps objects whole);
 * + ScoreNet/NMS: proposals of both clustering methods scored by a ScoreNet trained on the training scenes'
-  features (training.instances.train_scorenet), NMS, class per instance as above.
+  features (training.instances.train_scorenet), NMS, class per instance as above;
+* + class-agnostic: the clustering row with `clustering.class_agnostic` (clusters cross predicted classes
+  and take their majority class, so the instance step can also correct the semantics).
 
 Prints mIoU (52 classes, 53 as TO-Scene's released code counts it, and 52 + background), and instance AP / AP50 / AP25
 (ScanNet protocol) per row, and writes the table as JSON beside the first checkpoint.
@@ -87,6 +89,8 @@ def run_variant(seg: Segmenter, cached, stage: str, scorenet=None):
         t0 = time.perf_counter()
         if stage == "semantic":
             outputs["offset"] = torch.zeros_like(out["offset"])
+        if stage == "agnostic":
+            cfg = dataclasses.replace(cfg, clustering=dataclasses.replace(cfg.clustering, class_agnostic=True))
         if stage == "scorenet":  # both clusterings' proposals, scored by the ScoreNet, then NMS
             offset = out["offset"].float().numpy()
             props = Proposals.concat([
@@ -134,7 +138,7 @@ def main() -> None:
             print(f"no ScoreNet for {ckpt}: {exc}")
             net = None
         for stage, label in (("semantic", "semantic only"), ("clustering", "+ clustering"),
-                             ("scorenet", "+ ScoreNet/NMS")):
+                             ("scorenet", "+ ScoreNet/NMS"), ("agnostic", "+ class-agnostic")):
             if stage == "scorenet" and net is None:
                 continue
             r = run_variant(seg, cached, stage, net)
