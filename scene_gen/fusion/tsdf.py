@@ -32,8 +32,9 @@ class TsdfSettings:
     block_resolution: voxels per block edge. Open3D integrates and extracts whole blocks, so small blocks
         waste less work on voxels far from any surface: 8^3 blocks make a default scan's fusion about
         twice as fast as 16^3 (the truncation band is 2 voxels wide, a 16^3 block 16).
-    block_count: initial hash-map capacity in blocks. Allocation costs about 5 us and 10 kB per 8^3 block;
-        a default scan of one table touches about 4000-6000 (growing past it works but is slow).
+    block_count: initial hash-map capacity in blocks. Allocation costs about 3 us and 10 kB per 8^3 block.
+        A table scan touches 2000-7000 blocks, and Open3D doubles the capacity when an integration's new
+        blocks would not fit: 16000 leaves room, so no scene pays a rehash or a peak-memory jump.
     device: Open3D device string, "CPU:0" or "CUDA:0".
     depth_filter: "bilateral" smooths each depth image before integration, edge-preserving, in inverse
         depth (the disparity domain, where stereo noise is uniform), like the RealSense SDK's spatial
@@ -49,7 +50,7 @@ class TsdfSettings:
     depth_max: float = 3.0
     min_views: int = 1
     block_resolution: int = 8
-    block_count: int = 8_000
+    block_count: int = 16_000
     device: str = "CPU:0"
     depth_filter: str = "bilateral"
     filter_kernel: int = 5
