@@ -126,17 +126,9 @@ def stereo_occlusion(depth: np.ndarray, fx: float, baseline: float) -> np.ndarra
 
     depth: (H, W) float32 z-depth in metres, 0 = nothing there (which hides nothing).
     """
-    h, w = depth.shape
-    valid = depth > 0
-    u = np.arange(w, dtype=np.float32)[None, :]
-    ur = np.full((h, w), np.inf, np.float32)
-    np.subtract(u, np.float32(fx * baseline) / np.where(valid, depth, 1.0).astype(np.float32), out=ur, where=valid)
-    # smallest second-image column among the pixels strictly to the right of each pixel
-    right_min = np.minimum.accumulate(ur[:, ::-1], axis=1)[:, ::-1]
-    hidden = np.zeros((h, w), bool)
-    hidden[:, :-1] = ur[:, :-1] >= right_min[:, 1:]
-    hidden |= ur < 0.0  # outside the second imager: the left invalid band
-    return hidden & valid
+    out = np.empty(depth.shape, bool)
+    kernels.stereo_hidden(np.ascontiguousarray(depth, np.float32), np.float32(fx * baseline), out)
+    return out
 
 
 def _upsampled_field(rng: np.random.Generator, h: int, w: int, cell: int) -> np.ndarray:
@@ -194,14 +186,9 @@ def _jitter_lookup(depth: np.ndarray, sigma: np.ndarray | float, rng: np.random.
 
 def _edge_pixels(depth: np.ndarray, jump: float) -> np.ndarray:
     """(H, W) bool: valid pixels with a 4-neighbour whose depth differs by more than jump * z (or is empty)."""
-    z = depth
-    edge = np.zeros(z.shape, bool)
-    for a, b in ((np.s_[:, 1:], np.s_[:, :-1]), (np.s_[1:, :], np.s_[:-1, :])):
-        za, zb = z[a], z[b]
-        big = np.abs(za - zb) > jump * np.maximum(za, zb)
-        edge[a] |= big
-        edge[b] |= big
-    return edge & (z > 0)
+    out = np.empty(depth.shape, bool)
+    kernels.depth_edges(np.ascontiguousarray(depth, np.float32), np.float32(jump), out)
+    return out
 
 
 def _luminance(color: np.ndarray) -> np.ndarray:

@@ -125,3 +125,43 @@ def incidence_cosine(normal: np.ndarray, R: np.ndarray, x: np.ndarray, y: np.nda
         for u in range(w):
             i = v * w + u
             out[v, u] = _view_cosine(normal[i, 0], normal[i, 1], normal[i, 2], R, x[u], y[v], inv[v, u])
+
+
+@numba.njit(**_JIT)
+def stereo_hidden(depth: np.ndarray, fb: np.float32, out: np.ndarray) -> None:
+    """Fill `out` (H, W) bool: pixels the second imager (at +baseline along x) cannot see, and the left band.
+
+    depth: (H, W) float32 z-depth (0 = nothing, which hides nothing); fb: fx * baseline (px m). A valid
+    pixel is hidden when its second-image column u - fb / z is at or right of the smallest such column
+    among the pixels to its right, or falls left of the image (< 0).
+    """
+    h, w = depth.shape
+    for v in numba.prange(h):
+        right_min = np.float32(np.inf)
+        for u in range(w - 1, -1, -1):
+            z = depth[v, u]
+            if z > 0:
+                ur = np.float32(u) - fb / z
+                out[v, u] = ur >= right_min or ur < np.float32(0.0)
+                if ur < right_min:
+                    right_min = ur
+            else:
+                out[v, u] = False
+
+
+@numba.njit(**_JIT)
+def depth_edges(depth: np.ndarray, jump: np.float32, out: np.ndarray) -> None:
+    """Fill `out` (H, W) bool: valid pixels with a 4-neighbour whose depth differs by more than jump * max(z)."""
+    h, w = depth.shape
+    for v in numba.prange(h):
+        for u in range(w):
+            z = depth[v, u]
+            edge = False
+            if z > 0:
+                for dv, du in ((0, -1), (0, 1), (-1, 0), (1, 0)):
+                    vv, uu = v + dv, u + du
+                    if 0 <= vv < h and 0 <= uu < w:
+                        n = depth[vv, uu]
+                        if abs(z - n) > jump * max(z, n):
+                            edge = True
+            out[v, u] = edge
