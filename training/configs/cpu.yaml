@@ -1,4 +1,4 @@
-# A model that learns on a laptop CPU in an hour or two: 4 stages (32-256), 1 cm voxels, 12k-point crops,
+# A model that learns on a laptop CPU in about 1.5 hours: 4 stages (32-256), 1 cm voxels, 12k-point crops,
 # batch 2. The numbers it reaches on 100 generated scenes are in the README ("Training on a CPU").
 #   tabletop generate --preset crowd --num-scenes 100 --out data/crowd100 sensor.width=424 sensor.height=240 sensor.num_views=6
 #   tabletop train --config training/configs/cpu.yaml data.train=[data/crowd100] data.val=[data/crowd100] \
@@ -27,7 +27,7 @@ optim:
   lr_step_every: 14
   gamma: 0.5
 train:
-  epochs: 30
+  epochs: 40
   val_every: 10
   batch_size: 2
   seed: 0
