@@ -269,7 +269,7 @@ def _run_validate(args: argparse.Namespace) -> int:
         meta.update({"mesh": str(args.mesh), "T_world_from_mesh": np.round(T_world_mesh, 9).tolist()})
     else:
         from scene_gen.grasping.evaluate import plan_scene_files, tasks_from_plans
-        from scene_gen.grasping.scene_model import load_instances, load_scene_world, resolve_scene
+        from scene_gen.grasping.scene_model import load_scene_world, resolve_scene
 
         files = resolve_scene(args.scene)
         sw = load_scene_world(files)
@@ -292,11 +292,10 @@ def _run_validate(args: argparse.Namespace) -> int:
     report = validate(job, args.workers)
     record = results_record([report], meta)
     if args.save:
-        from scene_gen.grasping.scene_model import load_cloud
+        from scene_gen.grasping.evaluate import scene_cloud
         from toolkit.vis.rerun_log import GRASP_FAILURE, GRASP_SUCCESS
 
-        cloud = load_instances(args.instances, None if files.cloud is None else load_cloud(files.cloud)) \
-            if args.instances else load_cloud(files.cloud)
+        cloud = scene_cloud(files, args.instances)
         grasps = [(t.pose, f"{t.info.get('class') or 'grasp'} #{t.index}: {r.reason}",
                    GRASP_SUCCESS if r.reason == "success" else GRASP_FAILURE)
                   for t, r in zip(report.tasks, report.results, strict=True)]

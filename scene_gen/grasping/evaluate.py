@@ -64,17 +64,23 @@ class PlannedScene:
     ground_truth: bool
 
 
+def scene_cloud(files: SceneFiles, instances: str | Path | None = None) -> Cloud:
+    """The scene's fused cloud with its ground-truth instances, or with the predicted `instances` (.npz)."""
+    cloud = load_cloud(files.cloud) if files.cloud is not None else None
+    if instances is not None:
+        cloud = load_instances(instances, cloud)
+    if cloud is None:
+        raise FormatError(f"{files.scene}: no fused cloud found beside this scene; pass --instances with xyz")
+    return cloud
+
+
 def plan_scene_files(files: SceneFiles, geometry: GripperGeometry, settings: PlannerSettings | None = None,
                      instances: str | Path | None = None, cache: DecompositionCache | None = None,
                      only: Sequence[int] | None = None, world: SceneWorld | None = None) -> PlannedScene:
     """Plans for the objects of a generated scene, from its fused cloud's instance labels (or `instances`)."""
     settings = settings or PlannerSettings()
     world = world or load_scene_world(files, cache)
-    cloud = load_cloud(files.cloud) if files.cloud is not None else None
-    if instances is not None:
-        cloud = load_instances(instances, cloud)
-    if cloud is None:
-        raise FormatError(f"{files.scene}: no fused cloud found beside this scene; pass --instances with xyz")
+    cloud = scene_cloud(files, instances)
     plans = plan_scene(cloud.xyz, cloud.instance, geometry, settings, support_height=world.scene.table_top_height,
                        instances=tuple(only) if only else None)
     return PlannedScene(files, world, cloud, plans, ground_truth=instances is None)

@@ -39,7 +39,7 @@ from typing import Any, Literal
 
 import numpy as np
 
-from scene_gen.sensor import raycast_kernels as kernels
+from scene_gen.sensor import kernels
 from scene_gen.sensor.camera_models import DepthCameraModel
 from scene_gen.sensor.raycast import _ray_factors
 from toolkit.config import check, in_range, non_negative, ordered_pair

@@ -12,7 +12,7 @@ import functools
 import numpy as np
 
 from scene_gen.geometry import SceneGeometry
-from scene_gen.sensor import raycast_kernels as kernels
+from scene_gen.sensor import kernels
 from toolkit.contracts import Camera, CameraIntrinsics, RenderedView, Scene
 from toolkit.conventions import IGNORE_LABEL
 from toolkit.extras import require
@@ -38,7 +38,7 @@ def _ray_factors(k: CameraIntrinsics) -> tuple[np.ndarray, np.ndarray, np.ndarra
 class RaycastRenderer:
     """Renders colour, z-depth, instance/semantic ids and normals of one scene for any camera.
 
-    Open3D casts the rays; two compiled loops (`raycast_kernels`) build the rays and turn the hits into
+    Open3D casts the rays; two compiled loops (`scene_gen.sensor.kernels`) build the rays and turn the hits into
     images in one pass each, reading lookup tables that carry one extra "miss" entry for pixels that
     hit nothing.
     """

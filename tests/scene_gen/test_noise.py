@@ -194,3 +194,30 @@ def test_kinect_v1_axial_noise():
 def test_unknown_preset_is_a_config_error():
     with pytest.raises(ConfigError, match="kinect_v1"):
         noise_preset("realsense")
+
+
+def test_occlusion_and_edge_masks_match_brute_force_definitions():
+    """The compiled masks against their definitions, pixel by pixel, on random depth with holes: hidden when
+    a valid pixel to the right lands at or left of it in the second image (or it lands left of the image);
+    an edge when a 4-neighbour's depth differs by more than jump * the larger of the two."""
+    from scene_gen.sensor.noise import _edge_pixels
+
+    rng = np.random.default_rng(3)
+    depth = rng.uniform(0.3, 2.0, (12, 40)).astype(np.float32)
+    depth[rng.random(depth.shape) < 0.2] = 0.0
+    fb, jump = np.float32(600 * 0.05), 0.04
+    hidden = stereo_occlusion(depth, 600.0, 0.05)
+    edges = _edge_pixels(depth, jump)
+    h, w = depth.shape
+    for v in range(h):
+        for u in range(w):
+            z = depth[v, u]
+            if z <= 0:
+                assert not hidden[v, u] and not edges[v, u]
+                continue
+            ur = np.float32(u) - fb / z
+            right = [np.float32(q) - fb / depth[v, q] for q in range(u + 1, w) if depth[v, q] > 0]
+            assert hidden[v, u] == (ur < 0 or any(r <= ur for r in right)), (v, u)
+            nbrs = [depth[a, b] for a, b in ((v, u - 1), (v, u + 1), (v - 1, u), (v + 1, u)) if 0 <= a < h and 0 <= b < w]
+            assert edges[v, u] == any(abs(z - n) > np.float32(jump) * max(z, n) for n in nbrs), (v, u)
+    assert hidden.any() and (~hidden & (depth > 0)).any() and edges.any()

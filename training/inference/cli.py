@@ -106,11 +106,10 @@ def run_segment(args: argparse.Namespace) -> int:
     with contextlib.ExitStack() as stack:
         rec = None
         if args.save:
-            from toolkit.vis.rerun_log import class_descriptions, log_annotations, log_world, open_recording
+            from toolkit.vis.rerun_log import log_world, open_recording
 
             rec = stack.enter_context(open_recording(args.save))
-            log_world(rec)
-            log_annotations(rec, "world", class_descriptions())
+            log_world(rec)  # z up and the class annotation context
         records = [_segment_one(seg, name, path, out, rec) for name, path in scenes]
     write_json_atomic(
         out / "segment.json",

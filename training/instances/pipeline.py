@@ -13,7 +13,7 @@ ones are objects.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 import torch
@@ -53,17 +53,15 @@ def instance_config_for(voxel_size: float, base: InstanceConfig | None = None) -
     dual-set radii) grow by s = voxel / 4 mm, and the smallest cluster and instance, counted in
     voxels on a surface, shrink by s^2. At 4 mm or finer the settings are `base` unchanged.
     """
-    import dataclasses
-
     base = base or InstanceConfig()
     s = max(float(voxel_size) / REFERENCE_VOXEL, 1.0)
     if s == 1.0:
         return base
     c = base.clustering
-    clustering = dataclasses.replace(
+    clustering = replace(
         c, radius_min=c.radius_min * s, radius_max=c.radius_max * s, original_radius=c.original_radius * s,
         shifted_radius=c.shifted_radius * s, min_points=max(1, round(c.min_points / s**2)))
-    return dataclasses.replace(base, clustering=clustering, min_points=max(1, round(base.min_points / s**2)))
+    return replace(base, clustering=clustering, min_points=max(1, round(base.min_points / s**2)))
 
 
 def object_classes_of(label_map) -> np.ndarray:

@@ -1,9 +1,10 @@
-"""Per-pixel loops of the ray-casting renderer, compiled with numba (one pass over the image each).
+"""Per-pixel loops of the sensor simulation, compiled with numba (one pass over the image each).
 
-Numpy needs about ten whole-image passes (ray building, id lookups, shading, colour) and spends
-nearly as long in them as Open3D spends casting the rays; each loop here does its work in one
-pass, over image rows in parallel.
-Results equal the numpy formulation's: the same float32 operations in the same order.
+The ray-casting renderer (`raycast`) uses `build_rays` and `shade_hits`; the noise model (`noise`)
+uses `incidence_cosine`, `stereo_hidden` and `depth_edges`. Numpy needs about ten whole-image passes
+for what `shade_hits` does and spent nearly as long in them as Open3D spends casting the rays; each
+loop here runs over image rows in parallel. Results equal the numpy formulations they replaced: the
+same float32 operations in the same order.
 
 Compiled on first use and cached on disk (numba `cache=True`), so a new process loads them in
 milliseconds after the first run on a machine.
