@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import types
 import typing
 import zipfile
 from pathlib import Path
@@ -53,6 +54,11 @@ def from_state(cls: type[T], tree: Any, arrays: dict[str, np.ndarray], where: st
 
 def _dec(tp: Any, v: Any, arrays: dict[str, np.ndarray], where: str) -> Any:
     origin = typing.get_origin(tp)
+    if origin in (typing.Union, types.UnionType):  # X | None
+        if v is None:
+            return None
+        options = [a for a in typing.get_args(tp) if a is not type(None)]
+        return _dec(options[0], v, arrays, where)
     if tp is np.ndarray:
         if not (isinstance(v, dict) and "__array__" in v and v["__array__"] in arrays):
             raise FormatError(f"{where}: expected a stored array")

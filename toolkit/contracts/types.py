@@ -23,6 +23,83 @@ def _set(obj: object, name: str, value: object) -> None:
     object.__setattr__(obj, name, value)
 
 
+@dataclass(frozen=True)
+class Material:
+    """Surface reflectance of a part of a mesh (the base colour is the vertex colour or texture).
+
+    Attributes:
+        name: the material family ("ceramic", "glass", "wood", "metal", "plastic_matte", ...).
+        roughness: 0 (mirror-like highlight) .. 1 (fully diffuse), as in glTF's metallic-roughness model.
+        specular: 0 .. 1 strength of the specular highlight (0 = Lambert only).
+        metallic: 0 .. 1; metals tint their highlight with the base colour.
+    """
+
+    SCHEMA: ClassVar[str] = "tabletop.material"
+    VERSION: ClassVar[int] = 1
+
+    name: str = "matte"
+    roughness: float = 0.8
+    specular: float = 0.1
+    metallic: float = 0.0
+
+    def __post_init__(self) -> None:
+        for attr in ("roughness", "specular", "metallic"):
+            value = float(getattr(self, attr))
+            require(np.isfinite(value) and 0.0 <= value <= 1.0, f"Material({self.name!r}).{attr}: expected 0..1, got {value}")
+            _set(self, attr, value)
+
+
+#: The material of meshes that name none.
+DEFAULT_MATERIAL = Material()
+
+
+@dataclass(frozen=True, eq=False)
+class Texture:
+    """A colour image wrapped on a mesh through per-vertex UV coordinates.
+
+    Attributes:
+        uv: (V, 2) float32 texture coordinates of the mesh's vertices, glTF/OpenGL style: u to the
+            right, v up, (0, 0) the bottom-left corner of the image; values outside 0..1 repeat.
+        image: (H, W, 3) uint8 RGB, row 0 at the top.
+    """
+
+    SCHEMA: ClassVar[str] = "tabletop.texture"
+    VERSION: ClassVar[int] = 1
+
+    uv: np.ndarray
+    image: np.ndarray
+
+    def __post_init__(self) -> None:
+        _set(self, "uv", as_array("Texture", "uv", self.uv, np.float32, (None, 2)))
+        image = as_array("Texture", "image", self.image, np.uint8, (None, None, 3))
+        require(image.shape[0] >= 1 and image.shape[1] >= 1, f"Texture.image: empty image {image.shape}")
+        _set(self, "image", image)
+
+
+@dataclass(frozen=True, eq=False)
+class ConvexPart:
+    """One convex piece of an asset's collision geometry, in the asset's canonical frame.
+
+    Attributes:
+        vertices: (N, 3) float64 metres, N >= 4 (physics takes their convex hull).
+        faces: (M, 3) int32 triangles of the hull (may be empty: physics recomputes them).
+    """
+
+    SCHEMA: ClassVar[str] = "tabletop.convex_part"
+    VERSION: ClassVar[int] = 1
+
+    vertices: np.ndarray
+    faces: np.ndarray
+
+    def __post_init__(self) -> None:
+        v = as_array("ConvexPart", "vertices", self.vertices, np.float64, (None, 3))
+        require(v.shape[0] >= 4, f"ConvexPart.vertices: a convex part needs >= 4 vertices, got {v.shape[0]}")
+        f = as_array("ConvexPart", "faces", np.asarray(self.faces).reshape(-1, 3), np.int32, (None, 3))
+        require(f.size == 0 or (int(f.min()) >= 0 and int(f.max()) < v.shape[0]), "ConvexPart.faces: index out of range")
+        _set(self, "vertices", v)
+        _set(self, "faces", f)
+
+
 @dataclass(frozen=True, eq=False)
 class MeshAsset:
     """A triangle mesh in its canonical object frame.
@@ -31,16 +108,25 @@ class MeshAsset:
     axis-aligned box centred at x = y = 0.
 
     Attributes:
-        name: unique, human-readable asset name (e.g. "procedural/mug/3f2a").
+        name: unique, human-readable asset name (e.g. "procedural/mug/3f2a"); the mesh id in provenance.
         class_id: raw TO-Scene semantic id (tabletop 41-93, or an NYU40 id for furniture).
         vertices: (V, 3) float64, metres, object frame.
         faces: (F, 3) int32 vertex indices, counter-clockwise seen from outside.
-        vertex_colors: (V, 3) uint8 RGB.
-        source: where it came from ("procedural:mug", "ycb:025_mug", "user:<path>").
+        vertex_colors: (V, 3) uint8 RGB, the base colour where there is no texture.
+        source: where it came from ("procedural:mug", "ycb:025_mug", "library:<LIB>:<file>").
+        texture: optional UV texture; renderers look the colour up per pixel (version 2).
+        materials: the materials of the mesh's parts (at least one) (version 2).
+        face_material: (F,) uint8 index into `materials` per face, or None: every face uses materials[0].
+        collision: convex parts for physics, or () to let physics derive them (one convex hull or
+            CoACD) (version 2).
+        mass: kg, or None: from the class density and the mesh volume (version 2).
+        friction: sliding friction coefficient, or None: the class default (version 2).
+        license: licence of the mesh ("CC BY 4.0", "procedural", "unknown", ...) (version 2).
+        scale: the uniform scale import applied to the source file's units (1.0 for procedural).
     """
 
     SCHEMA: ClassVar[str] = "tabletop.mesh_asset"
-    VERSION: ClassVar[int] = 1
+    VERSION: ClassVar[int] = 2
 
     name: str
     class_id: int
@@ -48,6 +134,14 @@ class MeshAsset:
     faces: np.ndarray
     vertex_colors: np.ndarray
     source: str = ""
+    texture: Texture | None = None
+    materials: tuple[Material, ...] = (DEFAULT_MATERIAL,)
+    face_material: np.ndarray | None = None
+    collision: tuple[ConvexPart, ...] = ()
+    mass: float | None = None
+    friction: float | None = None
+    license: str = ""
+    scale: float = 1.0
 
     def __post_init__(self) -> None:
         owner = f"MeshAsset({self.name!r})"
@@ -62,11 +156,41 @@ class MeshAsset:
         _set(self, "faces", f)
         _set(self, "vertex_colors", c)
         _set(self, "class_id", int(self.class_id))
+        if self.texture is not None:
+            require(isinstance(self.texture, Texture), f"{owner}.texture: expected a Texture")
+            require(self.texture.uv.shape[0] == v.shape[0],
+                    f"{owner}.texture.uv: expected one UV per vertex ({v.shape[0]}), got {self.texture.uv.shape[0]}")
+        materials = tuple(self.materials)
+        require(len(materials) >= 1 and all(isinstance(m, Material) for m in materials),
+                f"{owner}.materials: expected at least one Material")
+        _set(self, "materials", materials)
+        if self.face_material is not None:
+            fm = as_array(owner, "face_material", self.face_material, np.uint8, (f.shape[0],))
+            require(int(fm.max(initial=0)) < len(materials),
+                    f"{owner}.face_material: index {int(fm.max(initial=0))} but only {len(materials)} materials")
+            _set(self, "face_material", fm)
+        _set(self, "collision", tuple(self.collision))
+        require(all(isinstance(p, ConvexPart) for p in self.collision), f"{owner}.collision: expected ConvexPart items")
+        for attr in ("mass", "friction"):
+            value = getattr(self, attr)
+            if value is not None:
+                value = float(value)
+                require(np.isfinite(value) and value > 0, f"{owner}.{attr}: expected a positive number, got {value}")
+                _set(self, attr, value)
+        scale = float(self.scale)
+        require(np.isfinite(scale) and scale > 0, f"{owner}.scale: expected a positive number, got {scale}")
+        _set(self, "scale", scale)
 
     @property
     def extents(self) -> np.ndarray:
         """(3,) float64 axis-aligned size (dx, dy, dz) in metres."""
         return self.vertices.max(axis=0) - self.vertices.min(axis=0)
+
+    def face_materials(self) -> np.ndarray:
+        """(F,) uint8 material index of every face (zeros when `face_material` is None)."""
+        if self.face_material is None:
+            return np.zeros(self.faces.shape[0], np.uint8)
+        return self.face_material
 
 
 @dataclass(frozen=True, eq=False)
@@ -102,6 +226,41 @@ class SceneElement:
         return self.asset.vertices @ T[:3, :3].T + T[:3, 3]
 
 
+@dataclass(frozen=True)
+class Light:
+    """A point light of a scene (world frame).
+
+    Attributes:
+        position: (x, y, z) metres, world frame.
+        intensity: radiant intensity in relative units: a surface facing the light at 1 m receives
+            `intensity` times its base colour (inverse-square fall-off).
+        color: linear RGB 0..1 of the light (from its colour temperature), max component 1.
+        temperature: colour temperature in kelvin the colour was made from (for the record).
+        shadows: whether the light casts shadows.
+    """
+
+    SCHEMA: ClassVar[str] = "tabletop.light"
+    VERSION: ClassVar[int] = 1
+
+    position: tuple[float, float, float]
+    intensity: float
+    color: tuple[float, float, float] = (1.0, 1.0, 1.0)
+    temperature: float = 6500.0
+    shadows: bool = True
+
+    def __post_init__(self) -> None:
+        pos = tuple(float(x) for x in self.position)
+        col = tuple(float(x) for x in self.color)
+        require(len(pos) == 3 and all(np.isfinite(pos)), f"Light.position: expected three finite numbers, got {self.position}")
+        require(len(col) == 3 and all(0.0 <= c <= 1.0 for c in col), f"Light.color: expected three numbers 0..1, got {self.color}")
+        require(np.isfinite(self.intensity) and self.intensity >= 0, f"Light.intensity: expected >= 0, got {self.intensity}")
+        _set(self, "position", pos)
+        _set(self, "color", col)
+        _set(self, "intensity", float(self.intensity))
+        _set(self, "temperature", float(self.temperature))
+        _set(self, "shadows", bool(self.shadows))
+
+
 @dataclass(frozen=True, eq=False)
 class Scene:
     """A composed tabletop scene: objects (instances 1..K) on a table, plus background elements.
@@ -116,10 +275,12 @@ class Scene:
         table_top_size: (dx, dy) of the top in metres, centred at x = y = 0 (a round top: its
             diameter twice).
         table_top_shape: "rect" or "round" (version 2; version-1 files are "rect").
+        lights: point lights; () means the renderers' headlight (a light at each camera) (version 3).
+        ambient: share of the base colour seen with no direct light, 0..1 (version 3; with lights).
     """
 
     SCHEMA: ClassVar[str] = "tabletop.scene"
-    VERSION: ClassVar[int] = 2
+    VERSION: ClassVar[int] = 3
 
     scene_id: str
     seed: int
@@ -128,9 +289,15 @@ class Scene:
     table_top_height: float
     table_top_size: tuple[float, float]
     table_top_shape: str = "rect"
+    lights: tuple[Light, ...] = ()
+    ambient: float = 0.3
 
     def __post_init__(self) -> None:
         owner = f"Scene({self.scene_id!r})"
+        _set(self, "lights", tuple(self.lights))
+        require(all(isinstance(light, Light) for light in self.lights), f"{owner}.lights: expected Light items")
+        require(0.0 <= float(self.ambient) <= 1.0, f"{owner}.ambient: expected 0..1, got {self.ambient}")
+        _set(self, "ambient", float(self.ambient))
         require(self.table_top_shape in ("rect", "round"), f"{owner}.table_top_shape must be rect or round")
         _set(self, "objects", tuple(self.objects))
         _set(self, "background", tuple(self.background))
