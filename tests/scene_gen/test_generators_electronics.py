@@ -1,4 +1,4 @@
-"""Tests of the electronics generators (scene_gen/assets/generators/electronics.py).
+"""Tests of the electronics generators (scene_gen/assets/generators/{computing,audio,handheld,home_devices}.py).
 
 Uses only the public API (scene_gen.assets.procedural) plus sizing helpers.  Samples are cached
 per (class, seed) so the 200-sample size statistic and the validity checks share meshes.
@@ -148,7 +148,7 @@ def test_calculator_has_key_grid_and_is_flat():
 
 
 def test_laptop_lid_angle_shows_in_height_and_depth():
-    from scene_gen.assets.generators.electronics import generate_laptop
+    from scene_gen.assets.generators.computing import generate_laptop
 
     prior = PRIORS["laptop"]
     for seed in range(4):

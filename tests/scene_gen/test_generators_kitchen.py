@@ -1,4 +1,4 @@
-"""Tests of the kitchen generators (scene_gen/assets/generators/kitchen.py).
+"""Tests of the kitchen generators (scene_gen/assets/generators/{containers,food,cookware,cutlery,appliances}.py).
 
 Samples are generated once per class (200, seed 0) and shared by the tests.  The venv has no
 embree, so containment / ray checks use a small exact numpy ray caster.

@@ -1,4 +1,4 @@
-"""Tests for the misc generators (scene_gen/assets/generators/misc.py).
+"""Tests for the misc generators (scene_gen/assets/generators/{apparel,stationery,toys,decor,personal}.py).
 
 Size statistic: over 200 samples, the yaw-randomised sorted extents
 (`sizing.yaw_randomised_sorted_extents`) are compared with `sizing.sorted_prior`.
