@@ -38,7 +38,7 @@ $(STAMP): pyproject.toml | system-deps
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	# torch first, pinned: a range that this version satisfies then installs nothing more.
 	$(BIN)/python -m pip install -q torch==$(TORCH_VERSION) 2>&1 | { grep -v "$(PIP_NOISE)" || true; }
-	$(BIN)/python -m pip install -q -e '.[cpu,dev,gl,distributed,tensorboard]' 2>&1 | { grep -v "$(PIP_NOISE)" || true; }
+	$(BIN)/python -m pip install -q -e '.[cpu,dev,gl,distributed,tensorboard,ycb]' 2>&1 | { grep -v "$(PIP_NOISE)" || true; }
 	# pyrender pins PyOpenGL 3.1.0, which breaks its own OSMesa mode and MuJoCo's EGL; 3.1.10 fixes both.
 	$(BIN)/python -m pip install -q --no-deps PyOpenGL==3.1.10 2>&1 | { grep -v "$(PIP_NOISE)" || true; }
 	touch $(STAMP)

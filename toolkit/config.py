@@ -1,9 +1,10 @@
 """Typed configuration: frozen dataclasses loaded from YAML with dotted command-line overrides.
 
 A config class is a frozen dataclass whose fields are plain values (bool, int, float, str,
-tuples of those, Literal choices) or nested config dataclasses. Constraints live in the field
-metadata (`check(...)`), so the same validation runs whether a value came from a default, a file
-or the command line. Unknown keys are refused with a message that names the dotted key and the
+tuples of those or of small config dataclasses, Literal choices) or nested config dataclasses.
+Constraints live in the field metadata (`check(...)`), so the same validation runs whether a value
+came from a default, a file or the command line; `parsed(fn)` metadata turns a shorthand (e.g. a
+command-line string) into the field's YAML form before it is checked. Unknown keys are refused with a message that names the dotted key and the
 keys that exist.
 
     cfg = load_config(GenerateConfig, path="my.yaml", overrides=["fusion.voxel_size=0.005"])
@@ -31,6 +32,12 @@ Predicate = Callable[[Any], bool]
 def check(predicate: Predicate, expected: str) -> dict[str, Any]:
     """Field metadata: `field(default=..., metadata=check(lambda v: v > 0, "> 0"))`."""
     return {"check": (predicate, expected)}
+
+
+def parsed(fn: Callable[[Any, str], Any], **more: Any) -> dict[str, Any]:
+    """Field metadata: `fn(raw_value, dotted_key)` rewrites a raw value before type coercion (it may raise
+    ConfigError); combine with other metadata as `parsed(fn, **check(...))`."""
+    return {"parse": fn, **more}
 
 
 def positive() -> dict[str, Any]:
@@ -92,6 +99,10 @@ def _coerce(value: Any, tp: Any, key: str) -> Any:
         if len(items) != len(args):
             raise bad
         return tuple(_coerce(v, a, f"{key}[{i}]") for i, (v, a) in enumerate(zip(items, args, strict=True)))
+    if dataclasses.is_dataclass(tp):
+        if isinstance(value, Mapping):
+            return config_from_dict(tp, value, prefix=key + ".")
+        raise bad
     if tp is bool:
         if isinstance(value, bool):
             return value
@@ -132,7 +143,13 @@ def config_from_dict(cls: type[C], data: Mapping[str, Any] | None, prefix: str =
         if dataclasses.is_dataclass(tp):
             kwargs[name] = config_from_dict(tp, data.get(name), prefix=key + ".")
             continue
-        value = _coerce(data[name], tp, key) if name in data else _default(field)
+        if name in data:
+            raw = data[name]
+            if "parse" in field.metadata:
+                raw = field.metadata["parse"](raw, key)
+            value = _coerce(raw, tp, key)
+        else:
+            value = _default(field)
         if "check" in field.metadata:
             predicate, expected = field.metadata["check"]
             if not predicate(value):

@@ -87,6 +87,16 @@ def tabletop_classes() -> tuple[TabletopClass, ...]:
 
 
 @cache
+def toscene_instance_counts() -> Mapping[str, int]:
+    """Object instances per tabletop class in TO-Scene (all variants), from the packaged
+    `data/toscene_class_counts.csv`: the dataset's class mix, e.g. mug 6509, microphone 31."""
+    text = resources.files("toolkit").joinpath("data/toscene_class_counts.csv").read_text()
+    counts = {normalise_name(r["name"]): int(r["instances"]) for r in csv.DictReader(text.splitlines())}
+    assert set(counts) == {c.name for c in tabletop_classes()}, "toscene_class_counts.csv must list the 52 classes"
+    return MappingProxyType(counts)
+
+
+@cache
 def _by_name() -> Mapping[str, TabletopClass]:
     return MappingProxyType({c.name: c for c in tabletop_classes()})
 

@@ -88,10 +88,14 @@ def _import(args: argparse.Namespace) -> int:
     else:
         settings = ImportSettings(units=args.units, up=args.up, rescale_to_prior=args.rescale, max_faces=args.max_faces)
         summary = import_library(args.src, args.out, layout=args.layout, manifest=args.manifest, name_map=args.name_map,
-                                 settings=settings, collision=collision, progress=None if not args.quiet else False)
+                                 settings=settings, collision=collision, progress=None if not args.quiet else False,
+                                 unmatched=args.unmatched, license=args.license)
     print(summary.table())
-    for _, reason in summary.skipped:
-        print(f"skipped: {reason}", file=sys.stderr)
+    if args.verbose:
+        for m in summary.matches:
+            print(f"matched: {m.describe()}", file=sys.stderr)
+        for _, reason in summary.skipped:
+            print(f"skipped: {reason}", file=sys.stderr)
     return 0
 
 
@@ -121,5 +125,10 @@ def register_assets(sub: argparse._SubParsersAction) -> None:
     im.add_argument("--rescale", action="store_true", help="rescale each mesh to its class size prior")
     im.add_argument("--max-faces", type=int, default=1_000_000)
     im.add_argument("--collision", default="fast", choices=["none", "fast", "default", "fine"])
+    im.add_argument("--unmatched", default=None, choices=["distractor", "skip"],
+                    help="objects whose name matches no class: distractors (default for folders) or skipped "
+                         "(default for ShapeNet / ModelNet)")
+    im.add_argument("--license", default=None, help="licence of every asset (default: manifest column or LICENSE file)")
+    im.add_argument("--verbose", action="store_true", help="print each name's class match and each skipped file")
     im.add_argument("--quiet", action="store_true")
     im.set_defaults(func=_import)

@@ -6,39 +6,38 @@ Where the class comes from, by `layout`:
     modelnet   SRC/<class>/<split>/<name>.off (z-up, arbitrary units: rescaled)
     folders    SRC/<class>/<any name>.<ext>
     auto       the first of shapenet / modelnet / folders that the folder looks like
-Class names map through a name-to-class table. The built-in tables cover ShapeNet synsets and
-ModelNet40 names, and `name_map` (YAML: name -> TO-Scene class or "skip") extends them. Names match
-loosely ("Remote Control" = "remote_control").
+Class names go through the shared matcher (`scene_gen.assets.class_match`: id prefixes like "003_",
+synonyms, plurals, the head word, fuzzy names), after the built-in ShapeNet synset and ModelNet40 tables
+and the user's `name_map` (YAML: name -> TO-Scene class, "otherprop" or "skip"). A name that matches no
+class becomes a distractor ("otherprop") or is skipped, by `unmatched`. Every decision is recorded.
 
-A library written by `import_library`:
-    LIB/manifest.json                       assets and skipped files (with reasons)
-    LIB/assets/<class>/<asset>.npz          MeshAsset contracts (toolkit.contracts.load)
+In the `folders` layout an object is a folder: SRC/<object>/... Collision pieces shipped beside the
+visual mesh (`*_coacd_*`, `*_collision_*`, or those an MJCF/URDF in the folder names) become the
+asset's collision parts instead of objects of their own; the folder's MJCF/URDF gives mass and
+friction; a LICENSE file (object folder, then SRC) or `license` gives the licence. A folder with several
+visual meshes keeps one (the one its MJCF names, else `textured`/`model`/... by name) and reports the rest.
+
+A library written by `import_library` (version 2):
+    LIB/manifest.json                       assets (class, how it matched, licence, mass, collision) and skips
+    LIB/assets/<class>/<asset>.npz          MeshAsset contracts with collision parts, mass, friction, licence
     LIB/collision/                          the CoACD cache of these assets
 """
 
 from __future__ import annotations
 
 import csv
-import hashlib
-from collections import Counter
+from collections import Counter, defaultdict
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import yaml
 
-from scene_gen.assets.collision import DecompositionCache, preset
-from scene_gen.assets.importing import SUPPORTED_SUFFIXES, ImportSettings, MeshRejected, import_mesh
-from scene_gen.assets.physics import class_physics, physical_properties
-from toolkit.contracts import save
+from scene_gen.assets.class_match import DISTRACTOR_NAME, ClassMatch, match_class
+from scene_gen.assets.importing import SUPPORTED_SUFFIXES, ImportSettings, MeshRejected
+from scene_gen.assets.library_writer import LibraryWriter
+from scene_gen.assets.shipped import is_collision_piece
 from toolkit.errors import ConfigError, ToolkitError
-from toolkit.io import ensure_writable_dir, write_json_atomic
-from toolkit.taxonomy import OTHERPROP_ID, normalise_name, tabletop_class
-
-#: Class name of distractors: objects of no tabletop class, labelled NYU40 40 "otherprop".
-DISTRACTOR_NAME = "otherprop"
-
-LIBRARY_FORMAT = "tabletop.asset_library"
-LIBRARY_VERSION = 1
+from toolkit.taxonomy import normalise_name, tabletop_class
 
 #: ShapeNetCore synset ids of classes that are TO-Scene tabletop classes.
 SHAPENET_SYNSETS = {
@@ -57,33 +56,57 @@ MODELNET_NAMES = {
 
 @dataclass(frozen=True)
 class Candidate:
-    """A file found in SRC and the class name its location gave it (None: unknown)."""
+    """A visual mesh found in SRC, the name its location gives its class (None: unknown), the object
+    it belongs to (its folder in the `folders` layout), and a licence from the manifest (None: look)."""
 
     path: Path
     label: str | None
+    object_key: str = ""
+    license: str | None = None
 
 
 @dataclass
 class LibrarySummary:
+    """What an import did: counts by class, how names matched, and the skipped files grouped by reason."""
+
     imported: int = 0
-    skipped: list[tuple[str, str]] = field(default_factory=list)
+    skipped: list[tuple[str, str]] = field(default_factory=list)  # (file, one-line reason)
+    skip_kinds: list[str] = field(default_factory=list)  # the reason's kind, parallel to `skipped`
     by_class: Counter = field(default_factory=Counter)
+    matches: list[ClassMatch] = field(default_factory=list)
+    collision_from: Counter = field(default_factory=Counter)  # "shipped", "coacd", "none"
+
+    def skip(self, rel: str, kind: str, reason: str) -> None:
+        self.skipped.append((rel, reason))
+        self.skip_kinds.append(kind)
 
     def reasons(self) -> Counter:
-        """How many files were skipped for each kind of reason (the text before the first colon or number)."""
-        kinds = Counter()
-        for _, reason in self.skipped:
-            text = reason.split(": ", 1)[-1]
-            kinds[text.split(" (")[0].rstrip("0123456789,. ")] += 1
-        return kinds
+        """How many files were skipped for each kind of reason."""
+        return Counter(self.skip_kinds)
 
     def table(self) -> str:
         lines = [f"imported {self.imported}, skipped {len(self.skipped)}"]
         lines += [f"  {cls:<16} {n}" for cls, n in sorted(self.by_class.items())]
+        if self.matches:
+            rules = Counter(m.rule for m in self.matches)
+            lines.append("class matching: " + ", ".join(f"{n} {rule}" for rule, n in rules.most_common())
+                         + " (each name's match is in manifest.json)")
+        if self.collision_from:
+            lines.append("collision: " + ", ".join(f"{n} {k}" for k, n in sorted(self.collision_from.items())))
         if self.skipped:
             lines.append("skipped because:")
-            lines += [f"  {n:>4} x {why}" for why, n in self.reasons().most_common()]
+            for kind, n in self.reasons().most_common():
+                examples = [f for f, k in zip((f for f, _ in self.skipped), self.skip_kinds, strict=True) if k == kind][:3]
+                more = ", ..." if n > len(examples) else ""
+                lines.append(f"  {n:>4} x {kind} (e.g. {', '.join(examples)}{more})")
         return "\n".join(lines)
+
+
+def reject_kind(reason: str) -> str:
+    """The kind of a one-line rejection ("a.obj: 12,000 faces, more than ..." -> "faces, more than the limit of")."""
+    text = reason.split(": ", 1)[-1]
+    text = text.split(" (")[0]
+    return " ".join(w for w in text.split() if not any(ch.isdigit() for ch in w)) or text
 
 
 def detect_layout(src: Path) -> str:
@@ -94,21 +117,33 @@ def detect_layout(src: Path) -> str:
     return "folders"
 
 
+def _mesh_files(src: Path) -> list[Path]:
+    return sorted(p for p in src.rglob("*") if p.suffix.lower() in SUPPORTED_SUFFIXES and p.is_file())
+
+
 def discover(src: Path, layout: str, manifest: Path | None = None) -> list[Candidate]:
-    """Every mesh file of SRC with the class label its layout gives it."""
+    """Every visual mesh file of SRC with the class label its layout gives it (collision pieces excluded)."""
     if manifest is not None:
         return _from_manifest(src, manifest)
     if layout == "auto":
         layout = detect_layout(src)
     if layout == "shapenet":
         files = sorted(src.glob("*/*/models/model_normalized.obj"))
-        return [Candidate(p, p.parents[2].name) for p in files]
+        return [Candidate(p, p.parents[2].name, str(p.parents[1].relative_to(src))) for p in files]
     if layout == "modelnet":
         files = sorted(src.glob("*/*/*.off"))
-        return [Candidate(p, p.parents[1].name) for p in files]
+        return [Candidate(p, p.parents[1].name, str(p.relative_to(src))) for p in files]
     if layout == "folders":
-        files = sorted(p for p in src.rglob("*") if p.suffix.lower() in SUPPORTED_SUFFIXES and p.is_file())
-        return [Candidate(p, p.relative_to(src).parts[0] if len(p.relative_to(src).parts) > 1 else None) for p in files]
+        out = []
+        for p in _mesh_files(src):
+            if is_collision_piece(p):
+                continue
+            parts = p.relative_to(src).parts
+            # one object = a top folder and a file stem: textured.obj / .stl, google_16k/ and tsdf/textured.obj
+            # are versions of one object; a class folder's a.obj and b.obj are two objects
+            key = f"{parts[0]}/{p.stem.lower()}" if len(parts) > 1 else str(p.relative_to(src))
+            out.append(Candidate(p, parts[0] if len(parts) > 1 else None, key))
+        return out
     raise ConfigError(f"unknown layout {layout!r}; known: auto, shapenet, modelnet, folders (or give a manifest)")
 
 
@@ -128,11 +163,12 @@ def _from_manifest(src: Path, manifest: Path) -> list[Candidate]:
             raise ConfigError(f"{manifest}: not valid YAML ({exc})") from exc
         if not isinstance(rows, list) or not all(isinstance(r, dict) and {"path", "class"} <= set(r) for r in rows):
             raise ConfigError(f"{manifest}: YAML manifest must be a list of {{path: ..., class: ...}} entries")
-    return [Candidate((src / str(r["path"])).resolve(), str(r["class"])) for r in rows]
+    return [Candidate((src / str(r["path"])).resolve(), str(r["class"]), str(r["path"]),
+                      str(r["license"]) if r.get("license") else None) for r in rows]
 
 
 def load_name_map(path: Path | None) -> dict[str, str | None]:
-    """User name -> TO-Scene class (None = skip), keys normalised; ConfigError for unknown targets."""
+    """User name -> TO-Scene class, "otherprop" (a distractor) or None (skip), keys normalised."""
     if path is None:
         return {}
     try:
@@ -140,36 +176,34 @@ def load_name_map(path: Path | None) -> dict[str, str | None]:
     except (OSError, yaml.YAMLError) as exc:
         raise ConfigError(f"{path}: cannot read name map ({exc})") from exc
     if not isinstance(data, dict):
-        raise ConfigError(f"{path}: a name map is a YAML mapping name -> TO-Scene class (or skip)")
+        raise ConfigError(f"{path}: a name map is a YAML mapping name -> TO-Scene class, otherprop (a distractor) or skip")
     out: dict[str, str | None] = {}
     for key, target in data.items():
-        if str(target).lower() == "skip":
+        target_key = normalise_name(str(target))
+        if target_key == "skip":
             out[normalise_name(str(key))] = None
-            continue
-        try:
-            out[normalise_name(str(key))] = tabletop_class(str(target)).name
-        except KeyError as exc:
-            raise ConfigError(f"{path}: {key!r} maps to {target!r}, which is not a TO-Scene class") from exc
+        elif target_key in (DISTRACTOR_NAME, "distractor"):
+            out[normalise_name(str(key))] = DISTRACTOR_NAME
+        else:
+            try:
+                out[normalise_name(str(key))] = tabletop_class(str(target)).name
+            except KeyError:
+                raise ConfigError(f"{path}: {key!r} maps to {target!r}, which is not a TO-Scene class, "
+                                  f"{DISTRACTOR_NAME} or skip") from None
     return out
 
 
-def resolve_class(label: str | None, layout: str, name_map: dict[str, str | None]) -> str | None:
-    """TO-Scene class name for a location label, or None when it is not a tabletop class."""
+def resolve_class(label: str | None, layout: str, name_map: dict[str, str | None]) -> ClassMatch:
+    """How a location label maps to a class: the dataset tables of ShapeNet/ModelNet, then the matcher."""
     if label is None:
-        return None
+        return ClassMatch("", None, "none")
     key = normalise_name(label)
-    if key in (DISTRACTOR_NAME, "distractor"):
-        return DISTRACTOR_NAME
-    if key in name_map:
-        return name_map[key]
-    if layout == "shapenet" and label in SHAPENET_SYNSETS:
-        return SHAPENET_SYNSETS[label]
-    if layout == "modelnet" and key in MODELNET_NAMES:
-        return MODELNET_NAMES[key]
-    try:
-        return tabletop_class(key).name
-    except KeyError:
-        return None
+    if key not in name_map:
+        if layout == "shapenet" and label in SHAPENET_SYNSETS:
+            return ClassMatch(label, SHAPENET_SYNSETS[label], "shapenet synset")
+        if layout == "modelnet" and key in MODELNET_NAMES:
+            return ClassMatch(label, MODELNET_NAMES[key], "modelnet name")
+    return match_class(label, name_map)
 
 
 def _settings_for(layout: str, base: ImportSettings) -> ImportSettings:
@@ -181,6 +215,31 @@ def _settings_for(layout: str, base: ImportSettings) -> ImportSettings:
     return base
 
 
+_NAME_RANK = ("textured", "model", "visual", "mesh", "nontextured")
+_FORMAT_RANK = (".obj", ".glb", ".gltf", ".ply", ".off", ".stl")
+
+
+def _rank(c: Candidate) -> tuple:
+    stem = c.path.stem.lower()
+    name = next((i for i, n in enumerate(_NAME_RANK) if stem == n or stem.startswith(n)), len(_NAME_RANK))
+    return (len(c.path.parts), name, _FORMAT_RANK.index(c.path.suffix.lower()), str(c.path))
+
+
+def one_mesh_per_object(candidates: list[Candidate]) -> tuple[list[Candidate], list[tuple[Candidate, Candidate]]]:
+    """Keep one visual mesh per object (the best by `_rank`: shallowest, `textured`/`model` first, OBJ/GLB
+    before STL); returns (kept, [(dropped, kept instead)])."""
+    groups: dict[str, list[Candidate]] = defaultdict(list)
+    for c in candidates:
+        groups[c.object_key or str(c.path)].append(c)
+    kept, dropped = [], []
+    for group in groups.values():
+        best = min(group, key=_rank)
+        kept.append(best)
+        dropped += [(c, best) for c in group if c is not best]
+    kept.sort(key=lambda c: str(c.path))
+    return kept, dropped
+
+
 def import_library(
     src: str | Path,
     out: str | Path,
@@ -190,65 +249,60 @@ def import_library(
     settings: ImportSettings | None = None,
     collision: str | None = "fast",
     progress: bool | None = None,
+    unmatched: str | None = None,
+    license: str | None = None,
 ) -> LibrarySummary:
-    """Import every usable mesh of SRC into the library OUT; unusable files are skipped with a reason."""
+    """Import every usable mesh of SRC into the library OUT; unusable files are skipped with a reason.
+
+    unmatched: "distractor" (objects whose name matches no class become "otherprop" distractors) or "skip";
+        default: distractor for object folders and manifests, skip for ShapeNet and ModelNet (whose
+        categories are mostly furniture, vehicles, ... that do not stand on tables).
+    license: the licence of every asset (default: a manifest's `license` column, a LICENSE file of the
+    object folder or SRC, else "unknown").
+    """
     from tqdm import tqdm
 
     src, out = Path(src), Path(out)
     if not src.is_dir():
         raise ToolkitError(f"{src}: not a folder")
-    ensure_writable_dir(out)
     resolved_layout = detect_layout(src) if layout == "auto" and manifest is None else layout
+    if unmatched is None:
+        unmatched = "skip" if resolved_layout in ("shapenet", "modelnet") else "distractor"
+    if unmatched not in ("distractor", "skip"):
+        raise ConfigError(f"unmatched must be distractor or skip, got {unmatched!r}")
     candidates = discover(src, resolved_layout, Path(manifest) if manifest else None)
     names = load_name_map(Path(name_map) if name_map else None)
     import_settings = _settings_for(resolved_layout, settings or ImportSettings())
-    cache = DecompositionCache(out / "collision") if collision else None
-    decomposition = preset(collision) if collision else None
+    writer = LibraryWriter(out, src, resolved_layout, collision)
     summary = LibrarySummary()
-    records = []
+    if manifest is None and resolved_layout == "folders":
+        candidates, dropped = one_mesh_per_object(candidates)
+        for c, kept in dropped:
+            summary.skip(writer.rel(c.path), "another visual mesh of the same object",
+                         f"{writer.rel(c.path)}: another visual mesh of object {c.object_key} (kept {kept.path.name})")
     for cand in tqdm(candidates, desc="assets", unit="mesh", disable=(not progress) if progress is not None else None):
-        rel = str(cand.path.relative_to(src)) if cand.path.is_relative_to(src) else str(cand.path)
-        cls_name = resolve_class(cand.label, resolved_layout, names)
+        rel = writer.rel(cand.path)
+        match = resolve_class(cand.label, resolved_layout, names)
+        cls_name = match.cls
+        if cls_name is None and match.rule == "none" and unmatched == "distractor" and cand.label is not None:
+            match = ClassMatch(match.name, DISTRACTOR_NAME, "unmatched -> distractor")
+            cls_name = DISTRACTOR_NAME
+        if cand.label is not None:
+            summary.matches.append(match)
         if cls_name is None:
-            summary.skipped.append((rel, f"{rel}: class {cand.label!r} is not a TO-Scene tabletop class"))
+            why = "skipped by the name map" if match.rule == "map" else "name matches no TO-Scene class"
+            summary.skip(rel, why, f"{rel}: {why} ({cand.label!r})")
             continue
-        if cls_name == DISTRACTOR_NAME:
-            class_id, prior = OTHERPROP_ID, None
-        else:
-            cls = tabletop_class(cls_name)
-            class_id, prior = cls.id, cls.mean_size
-        stem = hashlib.sha256(rel.encode()).hexdigest()[:10]
-        asset_name = f"{cls_name}/{cand.path.stem}-{stem}"
         try:
-            asset, report = import_mesh(cand.path, class_id, asset_name, import_settings, prior=prior)
+            record = writer.add(cand.path, cls_name, match, import_settings, license or cand.license)
         except MeshRejected as exc:
-            summary.skipped.append((rel, str(exc)))
+            summary.skip(rel, reject_kind(str(exc)), str(exc))
             continue
         except ToolkitError as exc:  # e.g. units="auto" for a distractor without a size prior
-            summary.skipped.append((rel, f"{rel}: {exc}"))
+            summary.skip(rel, "cannot be imported", f"{rel}: {exc}")
             continue
-        density, friction = class_physics(cls_name)
-        record = {
-            "name": asset_name, "class_id": class_id, "class_name": cls_name, "source": rel,
-            "file": f"assets/{cls_name}/{cand.path.stem}-{stem}.npz",
-            "extents": [float(x) for x in asset.extents], "faces": report.faces, "scale": report.scale,
-            "watertight": report.watertight, "repairs": list(report.repaired), "friction": friction,
-            "mass": None, "collision_hulls": None,
-        }
-        if report.watertight:
-            props = physical_properties(asset.vertices, asset.faces, density, friction)
-            record["mass"] = props.mass
-        if cache is not None and decomposition is not None:
-            record["collision_hulls"] = len(cache.decompose(asset.vertices, asset.faces, decomposition))
-        path = out / record["file"]
-        path.parent.mkdir(parents=True, exist_ok=True)
-        save(asset, path)
-        records.append(record)
         summary.imported += 1
         summary.by_class[cls_name] += 1
-    write_json_atomic(out / "manifest.json", {
-        "format": LIBRARY_FORMAT, "version": LIBRARY_VERSION, "layout": resolved_layout,
-        "collision_preset": collision, "assets": records,
-        "skipped": [{"source": s, "reason": r} for s, r in summary.skipped],
-    })
+        summary.collision_from[record["collision"]] += 1
+    writer.finish([{"source": s, "reason": r} for s, r in summary.skipped])
     return summary

@@ -83,6 +83,7 @@ def dataset_card(paths, jobs, run_record: dict[str, Any], versions: dict[str, st
     """Counts and class histograms of the finished scenes; `points` is their points per class name."""
     splits: Counter[str] = Counter()
     objects: Counter[str] = Counter()
+    sources: dict[str, Counter[str]] = {}
     per_scene: list[int] = []
     for job in jobs:
         marker = paths.done_marker(job)
@@ -91,6 +92,9 @@ def dataset_card(paths, jobs, run_record: dict[str, Any], versions: dict[str, st
         record = json.loads(marker.read_text())
         splits[job.split] += 1
         objects.update(o["class_name"] for o in record["objects"])
+        for o in record["objects"]:
+            name = o.get("library") or o.get("source", "procedural")
+            sources.setdefault(name, Counter())[o.get("license", "unknown")] += 1
         per_scene.append(record["points"])
     cfg = run_record["config"]
     return {
@@ -104,14 +108,37 @@ def dataset_card(paths, jobs, run_record: dict[str, Any], versions: dict[str, st
         "points_per_scene": ({"min": min(per_scene), "median": float(np.median(per_scene)), "max": max(per_scene)}
                              if per_scene else None),
         "class_histogram": {"objects": dict(sorted(objects.items())), "points": dict(sorted(points.items()))},
+        "class_mix": class_mix_report(objects, cfg["scene"]["class_weights"]),
+        "sources": [{"source": name, "objects": sum(lic.values()), "licenses": dict(sorted(lic.items()))}
+                    for name, lic in sorted(sources.items())],
+        "unknown_license_objects": sum(lic.get("unknown", 0) for lic in sources.values()),
         "sensor": {"camera": cfg["sensor"]["camera"], "noise": cfg["sensor"]["noise"]["preset"],
                    "views": cfg["sensor"]["num_views"], "trajectory": cfg["sensor"]["trajectory"]},
         "fusion": {"voxel_size": cfg["fusion"]["voxel_size"], "labels": cfg["labels"]["method"]},
         "format_notes": "TO-Scene layout: TO-<variant>/<split>/id<N>.npz with xyz, color, semantic_label, "
                         "instance_label, bbox; meta_data/ split lists and class means; sidecar/ scene descriptions.",
-        "license": "Generated data: CC BY 4.0. Meshes from YCB (if used): CC BY 4.0, Calli et al.",
+        "license": "Generated data: CC BY 4.0. Meshes: see `sources` (each object's licence is in its scene.json).",
         "versions": versions,
     }
+
+
+def class_mix_report(objects: Counter[str], weights: Any) -> dict[str, Any]:
+    """The run's class shares next to the target mix of `scene.class_weights` (tabletop classes), and
+    their Pearson correlation over the classes with a target weight > 0."""
+    from scene_gen.scenes.class_mix import class_weight_table
+
+    table = class_weight_table(weights if isinstance(weights, str) else tuple(tuple(p) for p in weights))
+    total_w = sum(table.values()) or 1.0
+    target = {c: w / total_w for c, w in table.items() if w > 0}
+    n = sum(v for c, v in objects.items() if c in table) or 1
+    observed = {c: objects.get(c, 0) / n for c in target}
+    corr = None
+    if len(target) > 2 and sum(objects.values()):
+        a, b = np.array(list(target.values())), np.array([observed[c] for c in target])
+        if a.std() > 0 and b.std() > 0:
+            corr = float(np.corrcoef(a, b)[0, 1])
+    return {"weights": weights if isinstance(weights, str) else "custom", "target": dict(sorted(target.items())),
+            "observed": dict(sorted(observed.items())), "correlation": corr}
 
 
 def card_readme(card: dict[str, Any]) -> str:
@@ -123,10 +150,22 @@ def card_readme(card: dict[str, Any]) -> str:
              f"- objects: {card['objects']}, points: {card['points']:,}",
              f"- sensor: {card['sensor']['camera']}, noise {card['sensor']['noise']}, {card['sensor']['views']} views "
              f"({card['sensor']['trajectory']}); fusion voxel {card['fusion']['voxel_size']} m, {card['fusion']['labels']} labels",
-             "", "| class | objects | points |", "|---|---:|---:|"]
+             "", "| mesh source | objects | licences |", "|---|---:|---|"]
+    for src in card.get("sources", []):
+        lic = ", ".join(f"{k} ({v})" for k, v in src["licenses"].items())
+        lines.append(f"| {src['source']} | {src['objects']} | {lic} |")
+    if card.get("unknown_license_objects"):
+        lines += ["", f"**Warning:** {card['unknown_license_objects']} objects come from meshes of unknown licence; "
+                      "check before publishing this dataset."]
+    mix = card.get("class_mix") or {}
+    corr = mix.get("correlation")
+    lines += ["", f"Class mix `{mix.get('weights', 'uniform')}`" + (f" (correlation with the target: {corr:.3f})" if corr is not None else ""),
+              "", "| class | objects | share | target share | points |", "|---|---:|---:|---:|---:|"]
     pts = card["class_histogram"]["points"]
+    total = sum(card["class_histogram"]["objects"].values()) or 1
     for name, n in card["class_histogram"]["objects"].items():
-        lines.append(f"| {name} | {n} | {pts.get(name, 0):,} |")
+        tgt = mix.get("target", {}).get(name)
+        lines.append(f"| {name} | {n} | {n / total:.3f} | {'' if tgt is None else f'{tgt:.3f}'} | {pts.get(name, 0):,} |")
     lines += ["", card["format_notes"], "", f"License: {card['license']}", ""]
     return "\n".join(lines)
 

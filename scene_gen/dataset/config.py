@@ -11,7 +11,9 @@ from importlib import resources
 from pathlib import Path
 from typing import Any, Literal
 
+from scene_gen.assets.sources import SourceEntry, parse_sources
 from scene_gen.fusion.density import DensityConfig
+from scene_gen.scenes.class_mix import parse_class_weights
 from scene_gen.sensor.config import SensorConfig, expand_sensor_presets
 from toolkit.config import (
     check,
@@ -21,6 +23,7 @@ from toolkit.config import (
     merge_overrides,
     non_negative,
     ordered_pair,
+    parsed,
     positive,
     read_yaml_mapping,
 )
@@ -32,8 +35,15 @@ class SceneConfig:
     """What goes on the table. Lengths in metres."""
 
     num_objects: tuple[int, int] = field(default=(3, 6), metadata=ordered_pair(1, 64))
-    # classes to draw objects from, uniformly; empty = every class with a procedural generator (all 52)
+    # where objects come from, with weights: procedural, ycb (extra `ycb`), or a library folder written by
+    # `tabletop assets import`. YAML: [{source: procedural, weight: 1}, ...]; CLI: procedural:1,ycb:2,PATH
+    sources: tuple[SourceEntry, ...] = field(default=(SourceEntry("procedural"),), metadata=parsed(parse_sources))
+    # classes to draw objects from; empty = every class the sources offer ("otherprop" = distractors)
     classes: tuple[str, ...] = ()
+    # class mix: uniform, toscene (TO-Scene's instance counts), or a mapping class -> weight
+    class_weights: str | tuple[tuple[str, float], ...] = field(default="uniform", metadata=parsed(parse_class_weights))
+    # weight of a source's distractors ("otherprop", e.g. YCB tools and toys) relative to its mean class; 0 = none
+    distractor_weight: float = field(default=0.5, metadata=in_range(0.0, 100.0))
     table_size_x: tuple[float, float] = field(default=(0.9, 1.4), metadata=ordered_pair(0.3, 3.0))
     table_size_y: tuple[float, float] = field(default=(0.6, 0.9), metadata=ordered_pair(0.3, 3.0))
     table_height: tuple[float, float] = field(default=(0.68, 0.78), metadata=ordered_pair(0.3, 1.5))
@@ -59,16 +69,23 @@ class SceneConfig:
     asset_pool_seed: int = 0
 
     def validate(self) -> None:
+        """Opens every source (a missing folder, a bad library or a missing extra is a ConfigError) and
+        checks that the allowed classes are offered with a weight > 0."""
         if not self.table_styles:
             raise ConfigError("config: scene.table_styles must name at least one style")
-        from scene_gen.assets.library import procedural_class_names
+        if not self.sources:
+            raise ConfigError("config: scene.sources must name at least one source")
+        for entry in self.sources:
+            entry.validate()
+        self.offers()
 
-        known = procedural_class_names()
-        for name in self.classes:
-            if name not in known:
-                raise ConfigError(
-                    f"config: scene.classes contains {name!r}, which has no procedural generator; available: {', '.join(known)}"
-                )
+    def offers(self):
+        """The sources' drawable classes and weights (`scene_gen.scenes.class_mix.SourceOffer`), cached."""
+        from scene_gen.assets.sources import open_sources
+        from scene_gen.scenes.class_mix import class_weight_table, source_offers
+
+        sources = open_sources(self.sources, self.asset_pool_seed, self.asset_variants)
+        return source_offers(sources, self.classes, class_weight_table(self.class_weights), self.distractor_weight)
 
 
 @dataclass(frozen=True)

@@ -33,6 +33,7 @@ from typing import Any
 import numpy as np
 
 from loaders.toscene import split_line, variant_folder, write_class_means, write_scene_file, write_split_list
+from scene_gen.assets.sources import source_kind
 from scene_gen.dataset.backends import outcomes
 from scene_gen.dataset.bookkeeping import (
     CARD_JSON,
@@ -218,6 +219,17 @@ class DatasetPaths:
 # ----------------------------------------------------------------------------------------- writing
 
 
+def provenance(asset) -> dict[str, Any]:
+    """Where an object's mesh came from: the scene source (procedural, ycb, library + its folder), the mesh
+    id and origin, the import scale, the licence and the materials of its parts."""
+    kind, name = source_kind(asset)
+    return {"source": kind, **({"library": name} if kind == "library" else {}), "mesh_id": asset.name,
+            "origin": asset.source.split("|", 1)[-1], "scale": asset.scale, "license": asset.license or "unknown",
+            "textured": asset.texture is not None,
+            "materials": [{"name": m.name, "roughness": m.roughness, "specular": m.specular, "metallic": m.metallic}
+                          for m in asset.materials]}
+
+
 def _matrix(T: np.ndarray) -> list[list[float]]:
     return [[float(x) for x in row] for row in T]
 
@@ -236,13 +248,18 @@ def sidecar_record(result: SceneResult, cfg: GenerateConfig, run_seed: int, pres
         "split": job.split,
         "table_index": job.table_index,
         "config": config_to_dict(cfg),
-        "table": {"top_height": scene.table_top_height, "top_size": list(scene.table_top_size)},
+        "table": {"top_height": scene.table_top_height, "top_size": list(scene.table_top_size),
+                  "shape": scene.table_top_shape},
+        "lights": [{"position": list(li.position), "intensity": li.intensity, "color": list(li.color),
+                    "temperature": li.temperature, "shadows": li.shadows} for li in scene.lights],
+        "ambient": scene.ambient if scene.lights else None,
         "objects": [
             {
                 "instance_id": o.instance_id,
                 "class_id": o.class_id,
                 "class_name": class_name(o.class_id),
                 "asset": o.asset.name,
+                **provenance(o.asset),
                 "extents": [float(x) for x in o.asset.extents],
                 "T_world_from_object": _matrix(o.T_world_from_object),
             }

@@ -1,4 +1,4 @@
-"""Compose one scene from its seed: a table, optionally a floor, and procedural objects on the top."""
+"""Compose one scene from its seed: a table, optionally a floor, and objects from the configured sources on the top."""
 
 from __future__ import annotations
 
@@ -6,8 +6,8 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from scene_gen.assets.library import procedural_asset, procedural_class_names, sample_color
-from scene_gen.assets.pool import pool_asset
+from scene_gen.assets.library import sample_color
+from scene_gen.scenes.class_mix import draw_objects
 from scene_gen.scenes.layout import PlacementSettings, cached_stable_rest_poses, place_objects, place_on_hosts
 from scene_gen.scenes.table import make_chairs, make_floor, make_table, make_wall, sample_table_spec
 from toolkit.contracts import MeshAsset, Scene
@@ -61,16 +61,14 @@ def compose_scene(scene_id: str, seed: int, cfg) -> ComposedScene:
 
     pick_rng = make_rng(seed, "objects")
     count = int(pick_rng.integers(cfg.num_objects[0], cfg.num_objects[1] + 1))
-    names = cfg.classes or procedural_class_names()
-    classes = [names[int(i)] for i in pick_rng.integers(len(names), size=count)]
-    if cfg.asset_variants > 0:
-        variants = pick_rng.integers(cfg.asset_variants, size=count)
-        assets = [pool_asset(cfg.asset_pool_seed, name, int(v)) for name, v in zip(classes, variants, strict=True)]
-        # the pool fixes geometry; one-colour assets get a colour of their own in every scene
-        color_rng = make_rng(seed, "colors")
-        assets = [recolored(a, sample_color(color_rng, n)) for a, n in zip(assets, classes, strict=True)]
-    else:  # a fresh mesh per object: most variety, but no collision geometry is ever reused
-        assets = [procedural_asset(name, make_rng(seed, "asset", k), tag=f"{scene_id}-{k}") for k, name in enumerate(classes)]
+    picks = draw_objects(pick_rng, cfg.offers(), count)
+    classes = [name for _, name in picks]
+    asset_rng = make_rng(seed, "assets")
+    assets = [offer.source.draw(name, asset_rng) for offer, name in picks]
+    # procedural pool meshes fix geometry; one-colour ones get a colour of their own in every scene
+    color_rng = make_rng(seed, "colors")
+    assets = [recolored(a, sample_color(color_rng, n)) if a.source.startswith("procedural:") else a
+              for a, n in zip(assets, classes, strict=True)]
 
     settings = PlacementSettings(min_gap=cfg.min_gap, edge_margin=cfg.edge_margin, max_attempts=cfg.max_placement_attempts)
     role_rng = make_rng(seed, "roles")

@@ -72,7 +72,7 @@ def test_modelnet_folder_gets_class_scale_and_up_axis(tmp_path):
     _write_off(src / "airplane" / "train" / "airplane_0001.off", trimesh.creation.box((30, 20, 5)))
     summary = import_library(src, tmp_path / "lib", collision=None, progress=False)
     assert summary.imported == 2 and summary.by_class["mug"] == 2
-    assert len(summary.skipped) == 1 and "not a TO-Scene tabletop class" in summary.skipped[0][1]
+    assert len(summary.skipped) == 1 and "matches no TO-Scene class" in summary.skipped[0][1]
     prior = tabletop_class("mug").mean_size
     for rec in json.loads((tmp_path / "lib" / "manifest.json").read_text())["assets"]:
         dx, dy, dz = rec["extents"]
