@@ -35,6 +35,21 @@ def _view_cosine(n0, n1, n2, R, xu, yv, iv):
     return abs(d0 * xu + d1 * yv + d2) * iv
 
 
+@numba.njit(cache=True, inline="always")
+def texel_index(corner_uv, f, b1, b2, start, w, h):
+    """Row of `texels` holding the nearest texel of face f at barycentrics (b1, b2), repeat wrapping.
+
+    The surface UV is corner_uv[f, 0] + b1 (uv1 - uv0) + b2 (uv2 - uv0) (v up); texel column
+    floor(u W) mod W, row floor((1 - v) H) mod H (row 0 at the top of the image).
+    """
+    u0, v0 = corner_uv[f, 0, 0], corner_uv[f, 0, 1]
+    tu = u0 + b1 * (corner_uv[f, 1, 0] - u0) + b2 * (corner_uv[f, 2, 0] - u0)
+    tv = v0 + b1 * (corner_uv[f, 1, 1] - v0) + b2 * (corner_uv[f, 2, 1] - v0)
+    ix = np.int64(np.floor(tu * np.float32(w))) % w
+    iy = np.int64(np.floor((np.float32(1.0) - tv) * np.float32(h))) % h
+    return start + iy * w + ix
+
+
 @numba.njit(**_JIT)
 def build_rays(origin: np.ndarray, R: np.ndarray, x: np.ndarray, y: np.ndarray, out: np.ndarray) -> None:
     """Fill `out` (H*W, 6) float32 with world rays [origin, R @ (x_u, y_v, 1)] of every pixel (row-major).
@@ -64,6 +79,7 @@ def shade_hits(gid: np.ndarray, t_hit: np.ndarray, prim: np.ndarray, uvs: np.nda
                R: np.ndarray, x: np.ndarray, y: np.ndarray, inv: np.ndarray, miss: int,
                instance_lut: np.ndarray, semantic_lut: np.ndarray, face_start: np.ndarray,
                corner_rgb: np.ndarray, flat: bool, ambient: float,
+               face_tex: np.ndarray, corner_uv: np.ndarray, texels: np.ndarray, tex_info: np.ndarray,
                depth: np.ndarray, instance: np.ndarray, semantic: np.ndarray, color: np.ndarray,
                normal_out: np.ndarray) -> None:
     """Turn Open3D's per-ray hits into the rendered images (every output is (H*W, ...), row-major).
@@ -72,7 +88,10 @@ def shade_hits(gid: np.ndarray, t_hit: np.ndarray, prim: np.ndarray, uvs: np.nda
     triangle index within its geometry, uvs (N, 2) float32 barycentrics, normal (N, 3) float32 world
     normals. Ids >= `miss` read the luts' last ("miss") entry. corner_rgb: (F + 1, 3, 3) uint8 corner
     colours of every face (last row black); `flat` takes the first corner's colour without
-    interpolation. Writes depth (N,) float32 z-depth (0 where nothing is hit), instance and semantic
+    interpolation. face_tex (F + 1,) int32 texture of each face (-1: vertex colours), corner_uv
+    (F + 1, 3, 2) float32 corner UVs, texels/tex_info the images (see `texel_index`): textured faces
+    take the nearest texel at the interpolated UV instead (uvs must then be real barycentrics).
+    Writes depth (N,) float32 z-depth (0 where nothing is hit), instance and semantic
     (N,) int32, color (N, 3) uint8 (albedo under a headlight Lambert term, shaded in 1/256 steps) and
     normal_out (N, 3) float32 (the normals, zero where nothing is hit), a buffer the caller owns.
     """
@@ -102,6 +121,12 @@ def shade_hits(gid: np.ndarray, t_hit: np.ndarray, prim: np.ndarray, uvs: np.nda
             normal_out[i, 0], normal_out[i, 1], normal_out[i, 2] = n0, n1, n2
             lam = _view_cosine(n0, n1, n2, R, x[u], y[v], inv[v, u])
             shade = np.int64(np.uint16((amb + one_minus * lam) * np.float32(256.0)))
+            t = face_tex[f]
+            if t >= 0:
+                j = texel_index(corner_uv, f, uvs[i, 0], uvs[i, 1], tex_info[t, 0], tex_info[t, 1], tex_info[t, 2])
+                for c in range(3):
+                    color[i, c] = np.uint8((np.int64(texels[j, c]) * shade + 128) >> 8)
+                continue
             for c in range(3):
                 if flat:
                     a = np.int64(corner_rgb[f, 0, c])
