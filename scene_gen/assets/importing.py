@@ -1,16 +1,23 @@
 """Importing a mesh file as a MeshAsset: load, check, repair, normalise units and up axis, canonicalise.
 
-Supported: OBJ, GLB/GLTF (textures are baked into vertex colours), STL, PLY, OFF. A file that cannot
+Supported: OBJ, GLB/GLTF (UV textures are kept: `MeshAsset.texture`, with the texture also baked
+into the vertex colours as the fallback), STL, PLY, OFF. A file that cannot
 become a usable asset raises `MeshRejected` with one line saying why. Callers that import many files
 catch it, record the reason and go on.
 
 Steps, in order:
 1. Cheap header checks before loading (empty file; declared face count over `max_faces` for binary
    STL and PLY).
-2. Load (scenes are flattened into one mesh in the file's frame, with textures baked).
+2. Load (scenes are flattened into one mesh in the file's frame). Textures: one textured sub-mesh
+   keeps its image as is (UVs outside 0..1 still repeat). Several sub-meshes with a texture among
+   them share one atlas: the images stacked top to bottom (UVs remapped, so a sub-mesh whose UVs leave
+   0..1 cannot repeat and is baked instead), and every untextured (or baked) sub-mesh a 4x4 swatch of
+   its mean colour. Vertex colours are always baked from the texture (the fallback for renderers).
 3. Reject NaN/inf vertices, zero faces, meshes that collapse to nothing.
 4. Repair: merge duplicate vertices, drop degenerate and duplicate faces, fix winding and normals,
-   fill small holes.
+   fill small holes. Textured meshes: vertices merge only where position AND UV agree (UV seams
+   stay split), winding is fixed on a position-merged copy and carried back face by face, holes are
+   not filled (new faces would have no UVs), watertightness is judged on the position-merged copy.
 5. Units (metres, cm, mm, inches, or automatic from the class size prior) and up axis (y-up -> z-up).
 6. Optional rescale to the class size prior; then the canonical frame: lowest point at z = 0,
    box centred at x = y = 0.
@@ -27,10 +34,11 @@ from pathlib import Path
 import numpy as np
 import trimesh
 
-from toolkit.contracts import MeshAsset
+from toolkit.contracts import MeshAsset, Texture
 from toolkit.errors import ToolkitError
 
 SUPPORTED_SUFFIXES = (".obj", ".glb", ".gltf", ".stl", ".ply", ".off")
+TEXTURE_SUFFIXES = (".obj", ".glb", ".gltf")  # the formats whose UV textures import keeps
 UNIT_SCALES = {"m": 1.0, "cm": 0.01, "mm": 0.001, "in": 0.0254}
 DEFAULT_MAX_FACES = 1_000_000
 
@@ -131,9 +139,18 @@ def _texture_image(visual):
     return None
 
 
-def load_mesh_file(path: str | Path, max_faces: int = DEFAULT_MAX_FACES) -> trimesh.Trimesh:
-    """Load any supported file as one Trimesh (vertex colours baked from textures). MeshRejected on failure."""
-    path = Path(path)
+@dataclass(frozen=True, eq=False)
+class TexturedMesh:
+    """A loaded mesh with its UV texture: mesh (geometry only), uv (V, 2) float v up, image (H, W, 3)
+    uint8 row 0 at the top, rgb (V, 3) uint8 the texture baked at the vertices."""
+
+    mesh: trimesh.Trimesh
+    uv: np.ndarray
+    image: np.ndarray
+    rgb: np.ndarray
+
+
+def _load_geoms(path: Path, max_faces: int) -> list[trimesh.Trimesh]:
     if path.suffix.lower() not in SUPPORTED_SUFFIXES:
         raise MeshRejected(f"{path}: unsupported file type {path.suffix!r} (supported: {', '.join(SUPPORTED_SUFFIXES)})")
     if not path.is_file():
@@ -150,16 +167,94 @@ def load_mesh_file(path: str | Path, max_faces: int = DEFAULT_MAX_FACES) -> trim
     geoms = [g for g in loaded.dump() if isinstance(g, trimesh.Trimesh) and len(g.faces)] if isinstance(loaded, trimesh.Scene) else []
     if not geoms:
         raise MeshRejected(f"{path}: no triangles in the file")
+    if sum(len(g.faces) for g in geoms) > max_faces:
+        raise MeshRejected(f"{path}: {sum(len(g.faces) for g in geoms):,} faces, more than the limit of {max_faces:,}")
+    return geoms
+
+
+def _baked(path: Path, g: trimesh.Trimesh) -> np.ndarray:
+    try:
+        return np.asarray(g.visual.to_color().vertex_colors)[:, :3].astype(np.uint8)  # the texture at the vertices' UVs
+    except Exception as exc:
+        raise MeshRejected(f"{path}: texture cannot be read ({type(exc).__name__}: {str(exc)[:120]})") from exc
+
+
+def _atlas(parts: list[tuple]) -> tuple[np.ndarray, list[np.ndarray]]:
+    """Pack sub-mesh images into one atlas. parts: (uv | None, image | None, rgb); returns (atlas, uv per part)."""
+    swatch = 4
+    images = [(i, img) for i, (uv, img, _) in enumerate(parts) if img is not None]
+    plain = [i for i, (uv, img, _) in enumerate(parts) if img is None]
+    width = max([img.shape[1] for _, img in images] + [swatch * max(len(plain), 1)])
+    height = sum(img.shape[0] for _, img in images) + (swatch if plain else 0)
+    atlas = np.zeros((height, width, 3), np.uint8)
+    out: list[np.ndarray] = [None] * len(parts)  # type: ignore[list-item]
+    top = 0
+    for i, img in images:
+        h, w = img.shape[:2]
+        atlas[top:top + h, :w] = img
+        uv = parts[i][0]
+        col = np.clip(uv[:, 0] * w, 0.0, w - 1e-3)
+        row = top + np.clip((1.0 - uv[:, 1]) * h, 0.0, h - 1e-3)
+        out[i] = np.stack([col / width, 1.0 - row / height], 1)
+        top += h
+    for k, i in enumerate(plain):
+        rgb = parts[i][2]
+        atlas[top:top + swatch, k * swatch:(k + 1) * swatch] = np.rint(rgb.reshape(-1, 3).mean(0)).astype(np.uint8)
+        centre = ((k + 0.5) * swatch / width, 1.0 - (top + swatch / 2) / height)
+        out[i] = np.tile(np.array(centre), (len(rgb), 1))
+    return atlas, out
+
+
+def load_textured(path: str | Path, max_faces: int = DEFAULT_MAX_FACES,
+                  default_rgb: tuple[int, int, int] = (160, 160, 160)) -> TexturedMesh | None:
+    """The file as one mesh with its UV texture (module docstring, step 2), or None if it has no
+    readable texture image (then `load_mesh_file` applies). MeshRejected on failure."""
+    path = Path(path)
+    geoms = _load_geoms(path, max_faces)
+    declared = _declared_textures(path)
+    parts = []
+    for g in geoms:
+        if g.visual.kind == "texture":
+            img = _texture_image(g.visual)
+            if declared and img is None:
+                raise MeshRejected(f"{path}: texture cannot be read (the file names {declared} image(s); none decoded)")
+            rgb = _baked(path, g)
+            uv = getattr(g.visual, "uv", None)
+            if img is not None and uv is not None and len(uv) == len(g.vertices) and np.all(np.isfinite(uv)):
+                parts.append((np.asarray(uv, np.float64), np.asarray(img.convert("RGB"), np.uint8), rgb))
+                continue
+            parts.append((None, None, rgb))
+        else:
+            rgb = _vertex_rgb(g)
+            parts.append((None, None, rgb if rgb is not None else np.tile(np.asarray(default_rgb, np.uint8), (len(g.vertices), 1))))
+    if all(img is None for _, img, _ in parts):
+        return None
+    if len(parts) == 1:
+        uv, image = parts[0][0], parts[0][1]
+    else:
+        for i, (uv, img, rgb) in enumerate(parts):
+            if img is not None and (uv.min() < -1e-6 or uv.max() > 1 + 1e-6):
+                parts[i] = (None, None, rgb)  # repeats: cannot live in an atlas; baked
+        image, uvs = _atlas(parts)
+        uv = np.concatenate(uvs)
+    v = np.concatenate([np.asarray(g.vertices, np.float64) for g in geoms])
+    offsets = np.cumsum([0] + [len(g.vertices) for g in geoms[:-1]])
+    f = np.concatenate([np.asarray(g.faces, np.int64) + o for g, o in zip(geoms, offsets, strict=True)])
+    rgb = np.concatenate([p[2] for p in parts])
+    return TexturedMesh(trimesh.Trimesh(v, f, process=False), np.asarray(uv, np.float64), image, rgb)
+
+
+def load_mesh_file(path: str | Path, max_faces: int = DEFAULT_MAX_FACES) -> trimesh.Trimesh:
+    """Load any supported file as one Trimesh (vertex colours baked from textures). MeshRejected on failure."""
+    path = Path(path)
+    geoms = _load_geoms(path, max_faces)
     declared = _declared_textures(path)
     for g in geoms:
         if g.visual.kind != "texture":
             continue
         if declared and _texture_image(g.visual) is None:
             raise MeshRejected(f"{path}: texture cannot be read (the file names {declared} image(s); none decoded)")
-        try:
-            g.visual = g.visual.to_color()  # sample the texture at the vertices' UVs
-        except Exception as exc:
-            raise MeshRejected(f"{path}: texture cannot be read ({type(exc).__name__}: {str(exc)[:120]})") from exc
+        g.visual = trimesh.visual.ColorVisuals(g, vertex_colors=_baked(path, g))
     mesh = trimesh.util.concatenate(geoms) if len(geoms) > 1 else geoms[0]
     if len(mesh.faces) > max_faces:
         raise MeshRejected(f"{path}: {len(mesh.faces):,} faces, more than the limit of {max_faces:,}")
@@ -210,6 +305,53 @@ def repair(mesh: trimesh.Trimesh, fill_holes: bool = True) -> tuple[trimesh.Trim
     return m, tuple(done)
 
 
+def repair_textured(mesh: trimesh.Trimesh, uv: np.ndarray, rgb: np.ndarray) -> tuple[trimesh.Trimesh, np.ndarray, np.ndarray, tuple[str, ...], bool]:
+    """Repair a textured mesh keeping uv and rgb aligned with the vertices (module docstring, step 4).
+
+    Returns (mesh, uv, rgb, repairs, watertight)."""
+    done = []
+    v, f = np.asarray(mesh.vertices, np.float64), np.asarray(mesh.faces, np.int64)
+    n_v, n_f = len(v), len(f)
+    key = np.concatenate([np.round(v, 8), np.round(uv, 6)], axis=1)
+    _, first, inverse = np.unique(key, axis=0, return_index=True, return_inverse=True)
+    order = np.argsort(first)  # keep the file's vertex order
+    rank = np.empty_like(order)
+    rank[order] = np.arange(len(order))
+    keep_v = first[order]
+    v, uv, rgb, f = v[keep_v], uv[keep_v], rgb[keep_v], rank[inverse.reshape(-1)][f]
+    if len(v) < n_v:
+        done.append(f"merged {n_v - len(v)} duplicate vertices")
+    m = trimesh.Trimesh(v, f, process=False)
+    keep = m.nondegenerate_faces(height=1e-12)
+    if not keep.all():
+        f = f[keep]
+        done.append(f"dropped {int((~keep).sum())} degenerate faces")
+    m = trimesh.Trimesh(v, f, process=False)
+    unique = m.unique_faces()
+    if not unique.all():
+        f = f[unique]
+        done.append(f"dropped {int((~unique).sum())} duplicate faces")
+    used = np.zeros(len(v), bool)
+    used[f.reshape(-1)] = True
+    remap = np.cumsum(used) - 1
+    v, uv, rgb, f = v[used], uv[used], rgb[used], remap[f]
+    # winding on a copy whose seam vertices are merged (a seam-split mesh has no face adjacency across seams)
+    _, pos_first, pos_inverse = np.unique(np.round(v, 8), axis=0, return_index=True, return_inverse=True)
+    proxy = trimesh.Trimesh(v[pos_first], pos_inverse.reshape(-1)[f], process=False)
+    was_consistent = proxy.is_winding_consistent
+    before = proxy.face_normals.copy()
+    trimesh.repair.fix_normals(proxy)
+    flip = np.einsum("ij,ij->i", before, proxy.face_normals) < 0
+    if flip.any():
+        f = f.copy()
+        f[flip] = f[flip][:, ::-1]
+    if not was_consistent and proxy.is_winding_consistent:
+        done.append("fixed winding")
+    if len(f) != n_f and not done:
+        done.append("cleaned faces")
+    return trimesh.Trimesh(v, f, process=False), uv, rgb, tuple(done), bool(proxy.is_watertight)
+
+
 def _scale_for_prior(extents: np.ndarray, prior: tuple[float, float, float]) -> float:
     """Uniform scale that best matches sorted extents (horizontal sorted, then height) to the prior, in log space."""
     got = np.array([max(extents[0], extents[1]), min(extents[0], extents[1]), extents[2]])
@@ -248,7 +390,8 @@ def import_mesh(
 ) -> tuple[MeshAsset, ImportReport]:
     """One file -> a canonical MeshAsset (metres, z up, resting on z = 0, centred), or MeshRejected."""
     path = Path(path)
-    mesh = load_mesh_file(path, settings.max_faces)
+    textured = load_textured(path, settings.max_faces, default_rgb) if path.suffix.lower() in TEXTURE_SUFFIXES else None
+    mesh = load_mesh_file(path, settings.max_faces) if textured is None else textured.mesh
     v = np.asarray(mesh.vertices)
     f = np.asarray(mesh.faces)
     if not np.all(np.isfinite(v)):
@@ -256,17 +399,26 @@ def import_mesh(
     if f.size and (f.min() < 0 or f.max() >= len(v)):
         raise MeshRejected(f"{path}: faces refer to vertices that do not exist (index {int(f.max())} of {len(v)})")
     try:
-        mesh, repairs = repair(mesh, settings.fill_holes)
+        if textured is None:
+            mesh, repairs = repair(mesh, settings.fill_holes)
+            watertight = None
+        else:
+            mesh, uv, baked, repairs, watertight = repair_textured(mesh, textured.uv, textured.rgb)
     except Exception as exc:  # a mesh too broken for trimesh's repair routines
         raise MeshRejected(f"{path}: cannot be repaired ({type(exc).__name__}: {str(exc)[:120]})") from exc
     if len(mesh.faces) == 0:
         raise MeshRejected(f"{path}: no faces left after removing degenerate ones")
     if np.min(mesh.extents) <= 0 and np.count_nonzero(mesh.extents) < 2:
         raise MeshRejected(f"{path}: the mesh collapses to a line or a point")
-    mesh, scale = normalise(mesh, settings, prior)
-    rgb = _vertex_rgb(mesh)
-    if rgb is None:
-        rgb = np.broadcast_to(np.asarray(default_rgb, np.uint8), (len(mesh.vertices), 3))
+    mesh, scale = normalise(mesh, settings, prior)  # moves vertices only: uv and baked colours stay aligned
+    texture = None
+    if textured is None:
+        rgb = _vertex_rgb(mesh)
+        if rgb is None:
+            rgb = np.broadcast_to(np.asarray(default_rgb, np.uint8), (len(mesh.vertices), 3))
+        watertight = bool(mesh.is_watertight)
+    else:
+        rgb, texture = baked, Texture(uv.astype(np.float32), textured.image)
     asset = MeshAsset(name=name, class_id=class_id, vertices=mesh.vertices, faces=mesh.faces, vertex_colors=rgb,
-                      source=f"file:{path}")
-    return asset, ImportReport(scale=scale, repaired=repairs, watertight=bool(mesh.is_watertight), faces=len(mesh.faces))
+                      source=f"file:{path}", texture=texture)
+    return asset, ImportReport(scale=scale, repaired=repairs, watertight=watertight, faces=len(mesh.faces))

@@ -178,3 +178,70 @@ def test_fused_cloud_keeps_the_two_colours_apart():
     assert third.mean() <= 0.10, f"{third.mean():.3f} of the box's points have a blended colour"
     # both colours are there in about equal shares (the checker's)
     assert 0.35 < near_a.mean() < 0.65 and 0.35 < near_b.mean() < 0.65
+
+
+def _write_textured_obj(folder) -> None:
+    """The checker box as an OBJ with its own UVs (vt), a .mtl naming a PNG, and the PNG."""
+    from PIL import Image
+
+    box = checker_box()
+    lines = ["mtllib box.mtl", "usemtl checker"]
+    lines += [f"v {x:.6f} {y:.6f} {z:.6f}" for x, y, z in box.vertices]
+    lines += [f"vt {u:.6f} {v:.6f}" for u, v in box.texture.uv]
+    lines += ["f " + " ".join(f"{i + 1}/{i + 1}" for i in face) for face in box.faces]
+    (folder / "box.obj").write_text("\n".join(lines) + "\n")
+    (folder / "box.mtl").write_text("newmtl checker\nKd 1 1 1\nmap_Kd checker.png\n")
+    Image.fromarray(checker()).save(folder / "checker.png")
+
+
+def test_textured_obj_round_trip_import_render_export(tmp_path):
+    from pxr import Usd, UsdShade
+    from PIL import Image
+
+    from scene_gen.assets.importing import ImportSettings, import_mesh
+    from scene_gen.export.glb import export_glb
+    from scene_gen.export.usd import export_usd
+
+    _write_textured_obj(tmp_path)
+    asset, report = import_mesh(tmp_path / "box.obj", 41, "imported", ImportSettings(units="m"))
+    assert asset.texture is not None and len(asset.faces) == 12
+    np.testing.assert_array_equal(asset.texture.image, checker())
+    assert report.watertight  # judged with the UV seams merged
+    # uv still belongs to its vertex: every vertex's uv is the one its position implies
+    q = asset.vertices - [0, 0, HALF]
+    # each of the 24 vertices lies on three sides geometrically; its uv is that of one of them
+    uv_from_pos = [side_uv(q, ua, va) for _, _, ua, va in SIDES]
+    match = np.any([np.all(np.isclose(asset.texture.uv, u, atol=1e-5), axis=1) for u in uv_from_pos], axis=0)
+    assert match.all()
+    # baked fallback colours are texels of the image
+    assert np.all(np.any(np.all(asset.vertex_colors[:, None] == np.stack([A, B])[None], axis=2), axis=1))
+    # it renders texture-true once placed in a scene
+    scene = checker_scene()
+    scene = Scene("rt", 0, (SceneElement(1, asset, np.eye(4)),), scene.background, 0.3, (0.6, 0.6))
+    _check_texture_true("raycast", scene)
+    # GLB carries the image and the UVs
+    glb = export_glb(scene, tmp_path / "scene.glb")
+    loaded = trimesh.load(glb, force="scene", process=False)
+    textured = [g for g in loaded.geometry.values() if g.visual.kind == "texture"]
+    assert len(textured) == 1
+    img = np.asarray(textured[0].visual.material.baseColorTexture.convert("RGB"))
+    np.testing.assert_array_equal(img, checker())
+    pairs = {tuple(np.round(np.r_[p, t], 5)) for p, t in zip(asset.vertices, asset.texture.uv, strict=True)}
+    g = textured[0]
+    assert all(tuple(np.round(np.r_[p, t], 5)) in pairs for p, t in zip(g.vertices, g.visual.uv, strict=True))
+    # USD: st primvar + UsdUVTexture reading the PNG written beside the stage
+    usd = export_usd(scene, tmp_path / "scene.usda")
+    stage = Usd.Stage.Open(str(usd))
+    files = []
+    for prim in stage.Traverse():
+        shader = UsdShade.Shader(prim)
+        if shader and shader.GetIdAttr().Get() == "UsdUVTexture":
+            files.append(shader.GetInput("file").Get().resolvedPath)
+    assert len(files) == 1
+    np.testing.assert_array_equal(np.asarray(Image.open(files[0]).convert("RGB")), checker())
+    from scene_gen.export import node_name
+
+    mesh_prim = stage.GetPrimAtPath(f"/World/{node_name(1, scene.elements[1])}")
+    st = np.asarray(mesh_prim.GetAttribute("primvars:st").Get())
+    np.testing.assert_allclose(st, asset.texture.uv, atol=1e-6)
+    assert UsdShade.MaterialBindingAPI(mesh_prim).ComputeBoundMaterial()[0].GetPath().name.startswith("e001")
