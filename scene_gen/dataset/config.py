@@ -55,6 +55,11 @@ class SceneConfig:
     min_gap: float = field(default=0.01, metadata=in_range(0.0, 0.5))
     edge_margin: float = field(default=0.03, metadata=in_range(0.0, 0.5))
     max_placement_attempts: int = field(default=200, metadata=in_range(1, 100_000))
+    # a room: floor out to four walls 1.4-2.6 m beyond the table, a ceiling, `room_furniture` pieces (shelves,
+    # boxes, a second table) along the walls, so no view looks into the void; replaces floor / wall_probability
+    room: bool = True
+    room_furniture: tuple[int, int] = field(default=(1, 3), metadata=ordered_pair(0, 12))
+    # without a room: a floor slab `floor_margin` beyond the table (and a wall by wall_probability)
     floor: bool = True
     floor_margin: float = field(default=0.3, metadata=in_range(0.0, 3.0))
     # Objects come from a pool of `asset_variants` meshes per class (0: a fresh mesh per object).

@@ -48,6 +48,7 @@ from scene_gen.dataset.bookkeeping import (
 )
 from scene_gen.dataset.config import GenerateConfig
 from scene_gen.export.glb import export_glb
+from scene_gen.fusion.crop import crop_to_table
 from scene_gen.fusion.density import resample_density
 from scene_gen.fusion.labelling import label_exact, label_from_masks
 from scene_gen.fusion.quality import cloud_quality
@@ -175,7 +176,7 @@ def make_scene(job: SceneJob, cfg: GenerateConfig) -> SceneResult:
             points, measured, cfg.labels.vote_tolerance, cfg.labels.vote_tolerance_z2)
         quality = cloud_quality(exact, renderer.geometry, clean, depth_max=cfg.fusion.depth_max,
                                 realistic=realistic, seed=job.seed).as_dict()
-    cloud = resample_density(cloud, cfg.density, job.seed)
+    cloud = resample_density(crop_to_table(cloud, scene, cfg.density.crop_margin), cfg.density, job.seed)
     seconds["label"] = time.perf_counter() - t3
     return SceneResult(job=job, scene=scene, cameras=tuple(cameras), cloud=cloud, tracked_cameras=tuple(tracked),
                        quality=quality, skipped=built.skipped, seconds=seconds,

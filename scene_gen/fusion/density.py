@@ -32,6 +32,9 @@ from toolkit.seeding import make_rng
 class DensityConfig:
     """Resampling after fusion (lengths in metres; 0 disables a step)."""
 
+    # background points farther than this beyond the table top's edges (x, y) are dropped, like TO-Scene's
+    # crops around a table (scene_gen.fusion.crop); 0 keeps all
+    crop_margin: float = field(default=0.8, metadata=in_range(0.0, 10.0))
     background_voxel: float = field(default=0.008, metadata=in_range(0.0, 0.2))
     object_voxel: float = field(default=0.0, metadata=in_range(0.0, 0.2))
     object_max_points: int = field(default=0, metadata=in_range(0, 10_000_000))

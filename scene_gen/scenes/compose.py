@@ -8,6 +8,7 @@ import numpy as np
 
 from scene_gen.assets.library import sample_color
 from scene_gen.scenes.class_mix import draw_objects
+from scene_gen.scenes.room import make_room
 from scene_gen.scenes.layout import PlacementSettings, cached_stable_rest_poses, place_objects, place_on_hosts
 from scene_gen.scenes.table import make_chairs, make_floor, make_table, make_wall, sample_table_spec
 from toolkit.contracts import MeshAsset, Scene
@@ -52,12 +53,15 @@ def compose_scene(scene_id: str, seed: int, cfg) -> ComposedScene:
     background = make_table(table_rng, spec)
     chairs = make_chairs(make_rng(seed, "chairs"), spec, int(make_rng(seed, "chair-count").integers(cfg.chairs[0], cfg.chairs[1] + 1)))
     background += chairs
-    wall_rng = make_rng(seed, "wall")
-    if wall_rng.uniform() < cfg.wall_probability:
-        background.append(make_wall(wall_rng, spec))
-    if cfg.floor:
-        margin = max(cfg.floor_margin, CHAIR_FLOOR_MARGIN) if chairs else cfg.floor_margin
-        background.insert(0, make_floor(table_rng, spec, margin))
+    if cfg.room:  # floor to the walls, walls, ceiling, furniture: every view sees a background
+        background = make_room(make_rng(seed, "room"), spec, cfg.room_furniture) + background
+    else:
+        wall_rng = make_rng(seed, "wall")
+        if wall_rng.uniform() < cfg.wall_probability:
+            background.append(make_wall(wall_rng, spec))
+        if cfg.floor:
+            margin = max(cfg.floor_margin, CHAIR_FLOOR_MARGIN) if chairs else cfg.floor_margin
+            background.insert(0, make_floor(table_rng, spec, margin))
 
     pick_rng = make_rng(seed, "objects")
     count = int(pick_rng.integers(cfg.num_objects[0], cfg.num_objects[1] + 1))
