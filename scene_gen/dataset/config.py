@@ -59,6 +59,10 @@ class SceneConfig:
     # boxes, a second table) along the walls, so no view looks into the void; replaces floor / wall_probability
     room: bool = True
     room_furniture: tuple[int, int] = field(default=(1, 3), metadata=ordered_pair(0, 12))
+    # 1-4 point lights per scene (ceiling height, 2700-6500 K, shadows) plus ambient; headlight=true instead
+    # lights each view from its camera (the renderers' earlier shading)
+    lights: tuple[int, int] = field(default=(1, 4), metadata=ordered_pair(1, 8))
+    headlight: bool = False
     # without a room: a floor slab `floor_margin` beyond the table (and a wall by wall_probability)
     floor: bool = True
     floor_margin: float = field(default=0.3, metadata=in_range(0.0, 3.0))

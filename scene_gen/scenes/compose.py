@@ -9,6 +9,7 @@ import numpy as np
 from scene_gen.assets.library import sample_color
 from scene_gen.scenes.class_mix import draw_objects
 from scene_gen.scenes.room import make_room
+from scene_gen.sensor.lighting import sample_lights
 from scene_gen.scenes.layout import PlacementSettings, cached_stable_rest_poses, place_objects, place_on_hosts
 from scene_gen.scenes.table import make_chairs, make_floor, make_table, make_wall, sample_table_spec
 from toolkit.contracts import MeshAsset, Scene
@@ -17,6 +18,9 @@ from toolkit.taxonomy import class_name
 
 #: The floor reaches at least this far beyond the top when there are chairs, so it is under them.
 CHAIR_FLOOR_MARGIN = 0.8
+
+#: Lights hang at most this high: below the lowest ceiling of `scene_gen.scenes.room` (2.5 m).
+LIGHT_MAX_Z = 2.4
 
 #: Classes that may be stacked on an object of the same class.
 STACKABLE = frozenset({"book", "notebook", "plate", "dishes", "cutting_board", "chessboard"})
@@ -107,8 +111,15 @@ def compose_scene(scene_id: str, seed: int, cfg) -> ComposedScene:
                                        placed, settings)
         placed = placed + added
         skipped = skipped + missed
+    lights, ambient = (), 0.3
+    if not cfg.headlight:  # 1-4 ceiling lights with shadows; below the lowest ceiling of a room
+        lights, ambient = sample_lights(make_rng(seed, "lights"), spec.height, spec.top_size, cfg.lights)
+        lights = tuple(replace(li, position=(li.position[0], li.position[1], min(li.position[2], LIGHT_MAX_Z)))
+                       for li in lights)
     scene = Scene(
         scene_id=scene_id,
+        lights=lights,
+        ambient=ambient,
         seed=seed,
         objects=tuple(placed),
         background=tuple(background),
