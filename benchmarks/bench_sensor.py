@@ -4,7 +4,8 @@
 
 The scene is a composed (unsettled) crowd table whose object meshes are subdivided until the scene
 holds about `--triangles` triangles (the issue's reference size). Prints the median over three passes through `--views`
-orbit views: Open3D's cast_rays alone, the whole raycast renderer (ids, normals, shading), pyrender
+orbit views: Open3D's cast_rays alone, the whole raycast renderer (ids, normals, shading; headlight,
+then 2 sampled lights with shadow rays, then with checker-textured objects), pyrender
 (if the `gl` extra and an EGL/OSMesa context are available), and each noise preset.
 """
 
@@ -43,6 +44,19 @@ def dense_scene(target_triangles: int, seed: int = 0) -> Scene:
                  scene.table_top_shape)
 
 
+def textured_scene(scene: Scene) -> Scene:
+    """`scene` with every object wrapped in a 64x64 checker texture (planar UVs from x, y): the texture path's cost."""
+    from dataclasses import replace
+
+    from toolkit.contracts import Texture
+
+    r, c = np.mgrid[:64, :64]
+    image = np.where(((r // 8 + c // 8) % 2 == 0)[..., None], np.uint8([200, 60, 60]), np.uint8([60, 60, 200])).astype(np.uint8)
+    objects = tuple(SceneElement(o.instance_id, replace(o.asset, texture=Texture(o.asset.vertices[:, :2] * 10.0, image)),
+                                 o.T_world_from_object) for o in scene.objects)
+    return replace(scene, objects=objects)
+
+
 def timed(fn, items, passes: int = 3) -> float:
     """Median ms per call over `passes` passes through `items` (the median resists the spikes of a shared machine)."""
     fn(items[0])  # warm-up (caches, GL context, compiled kernels)
@@ -78,6 +92,15 @@ def main() -> None:
         rays.append(o3d.core.Tensor(r))
     print(f"  {'open3d cast_rays alone':<34} {timed(rc._rs.cast_rays, rays):8.1f} ms/frame")
     print(f"  {'raycast renderer (all outputs)':<34} {timed(rc.render, cams):8.1f} ms/frame")
+    from dataclasses import replace
+
+    from scene_gen.sensor.lighting import sample_lights
+
+    lights, ambient = sample_lights(make_rng(0, "lights"), scene.table_top_height, scene.table_top_size, (2, 2))
+    lit = RaycastRenderer(replace(scene, lights=lights, ambient=ambient))
+    print(f"  {'raycast, 2 lights + shadows':<34} {timed(lit.render, cams):8.1f} ms/frame")
+    textured = RaycastRenderer(textured_scene(scene))
+    print(f"  {'raycast, textured objects':<34} {timed(textured.render, cams):8.1f} ms/frame")
     try:
         from scene_gen.sensor.gl import PyrenderRenderer
 

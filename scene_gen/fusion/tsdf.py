@@ -36,6 +36,9 @@ class TsdfSettings:
         A table scan touches 2000-7000 blocks, and Open3D doubles the capacity when an integration's new
         blocks would not fit: 16000 leaves room, so no scene pays a rehash or a peak-memory jump.
     device: Open3D device string, "CPU:0" or "CUDA:0".
+    color_from_views: colour each extracted point with the pixel of the view that sees it best
+        (`scene_gen.fusion.recolor`; keeps texture edges sharp) instead of the TSDF's blended voxel
+        colour; the fuser then keeps each view's colour and depth until extraction.
     depth_filter: "bilateral" smooths each depth image before integration, edge-preserving, in inverse
         depth (the disparity domain, where stereo noise is uniform), like the RealSense SDK's spatial
         filter; "none" integrates the depth as given.
@@ -52,6 +55,7 @@ class TsdfSettings:
     block_resolution: int = 8
     block_count: int = 16_000
     device: str = "CPU:0"
+    color_from_views: bool = True
     depth_filter: str = "bilateral"
     filter_kernel: int = 5
     filter_sigma: float = 0.03
@@ -121,6 +125,7 @@ class TsdfFuser:
             device=self._device,
         )
         self.num_integrated = 0
+        self._kept: list = []  # (camera, colour, depth) per integrated view, for color_from_views
         self._offset = np.full(3, settings.voxel_size / 2.0)
         self._T_world_from_fusion = np.eye(4)
         self._T_world_from_fusion[:3, 3] = -self._offset
@@ -159,6 +164,8 @@ class TsdfFuser:
                                                              s.trunc_voxels)
         self._grid.integrate(blocks, depth, color, intrinsic, extrinsic, 1.0, s.depth_max, s.trunc_voxels)
         self.num_integrated += 1
+        if s.color_from_views:
+            self._kept.append((view.camera, view.color, np.where(filtered < np.float32(s.depth_max), filtered, 0)))
         return True
 
     def extract(self) -> FusedPoints:
@@ -172,6 +179,11 @@ class TsdfFuser:
             return FusedPoints(empty, np.zeros((0, 3), np.uint8), empty.copy())
         color = np.clip(np.rint(pcd.point.colors.cpu().numpy() * 255.0), 0, 255).astype(np.uint8)
         normal = pcd.point.normals.cpu().numpy().astype(np.float32)
+        if self.settings.color_from_views and self._kept:
+            from scene_gen.fusion.recolor import colors_from_views
+
+            tol = max(2.0 * self.settings.voxel_size, 0.005)
+            color = colors_from_views(xyz, normal, color, self._kept, tol)
         order = np.lexsort((xyz[:, 2], xyz[:, 1], xyz[:, 0]))
         return FusedPoints(xyz[order], color[order], normal[order])
 

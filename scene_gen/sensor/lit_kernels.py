@@ -4,7 +4,9 @@ Two passes around Open3D's occlusion test:
 
 1. `shadow_rays`: for every hit pixel and every shadow-casting light the surface faces, one ray from
    the surface point (lifted `eps` along its normal) to the light: direction = light - origin, so
-   `test_occlusions(..., tfar=1)` asks "is anything between the surface and the light?".
+   `test_occlusions(..., tfar=1)` asks "is anything between the surface and the light?". Rays go
+   first through a 2x2 grid of pixels; a pixel between grid samples that agree (same geometry, same
+   verdict) takes their verdict, the others (shadow edges) get their own ray: about a third of the rays.
 2. `shade_lit`: linear-light shading with the lights the pixel sees (`visible`), in linear RGB from
    sRGB albedo (vertex colour or texel), written back as sRGB through a lookup table:
 
@@ -26,14 +28,42 @@ import numpy as np
 from scene_gen.sensor.kernels import _JIT, texel_index
 
 
+UNTESTED = 2  # `visible` value of a (pixel, light) no shadow ray has decided yet
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def _coarse_agree(gid, visible, i, v, u, w, h, j):
+    """The shared verdict (0/1) of the 2x2-grid samples around pixel (v, u) for light j, or -1 when they
+    differ, are untested or lie on another geometry than the pixel."""
+    v0 = v - v % 2
+    u0 = u - u % 2
+    v1 = v0 + 2 if v0 + 2 < h else v0
+    u1 = u0 + 2 if u0 + 2 < w else u0
+    g = gid[i]
+    first = visible[v0 * w + u0, j]
+    if first == UNTESTED:
+        return -1
+    for vv in (v0, v1):
+        for uu in (u0, u1):
+            k = vv * w + uu
+            if gid[k] != g or visible[k, j] != first:
+                return -1
+    return first
+
+
 @numba.njit(cache=True, nogil=True)
 def shadow_rays(gid: np.ndarray, t_hit: np.ndarray, normal: np.ndarray, origin: np.ndarray, R: np.ndarray,
                 x: np.ndarray, y: np.ndarray, miss: int, light_pos: np.ndarray, casts: np.ndarray,
-                rays: np.ndarray, ray_pixel: np.ndarray, ray_light: np.ndarray) -> int:
+                rays: np.ndarray, ray_pixel: np.ndarray, ray_light: np.ndarray, visible: np.ndarray,
+                coarse: bool) -> int:
     """Fill the first K rows of rays (>= N * L, 6) float32, ray_pixel and ray_light (int32); return K.
 
     A ray is made for pixel i and light j when the pixel hit something, light j casts shadows
-    (casts[j]) and the surface, its normal turned towards the camera, faces the light.
+    (casts[j]) and the surface, its normal turned towards the camera, faces the light. Two passes:
+    coarse=True takes the pixels of the even rows and columns only; coarse=False the others, except
+    that a pixel whose four surrounding grid samples hit its geometry and agree for a light takes
+    their verdict into visible (N, L) uint8 without a ray (a shadow edge or a thin occluder between
+    grid samples is traced; an occluder narrower than two pixels that none of them sees is missed).
     """
     h, w = y.shape[0], x.shape[0]
     n_lights = light_pos.shape[0]
@@ -43,6 +73,9 @@ def shadow_rays(gid: np.ndarray, t_hit: np.ndarray, normal: np.ndarray, origin: 
         for u in range(w):
             i = v * w + u
             if gid[i] >= miss:
+                continue
+            on_grid = v % 2 == 0 and u % 2 == 0
+            if coarse != on_grid:
                 continue
             xu = x[u]
             d0 = xu * R[0, 0] + yv * R[0, 1] + R[0, 2]
@@ -61,6 +94,11 @@ def shadow_rays(gid: np.ndarray, t_hit: np.ndarray, normal: np.ndarray, origin: 
                 l0, l1, l2 = light_pos[j, 0] - o0, light_pos[j, 1] - o1, light_pos[j, 2] - o2
                 if n0 * l0 + n1 * l1 + n2 * l2 <= 0:
                     continue
+                if not coarse:
+                    verdict = _coarse_agree(gid, visible, i, v, u, w, h, j)
+                    if verdict >= 0:
+                        visible[i, j] = verdict
+                        continue
                 rays[k, 0], rays[k, 1], rays[k, 2] = o0, o1, o2
                 rays[k, 3], rays[k, 4], rays[k, 5] = l0, l1, l2
                 ray_pixel[k] = i
@@ -71,10 +109,9 @@ def shadow_rays(gid: np.ndarray, t_hit: np.ndarray, normal: np.ndarray, origin: 
 
 @numba.njit(cache=True, nogil=True)
 def mark_shadowed(occluded: np.ndarray, ray_pixel: np.ndarray, ray_light: np.ndarray, visible: np.ndarray) -> None:
-    """visible (N, L) uint8 (all ones on entry) := 0 where the shadow ray of (pixel, light) is occluded."""
+    """visible (N, L) uint8 := 0 where the shadow ray of (pixel, light) is occluded, 1 where it is not."""
     for k in range(occluded.shape[0]):
-        if occluded[k]:
-            visible[ray_pixel[k], ray_light[k]] = 0
+        visible[ray_pixel[k], ray_light[k]] = 0 if occluded[k] else 1
 
 
 @numba.njit(**_JIT)

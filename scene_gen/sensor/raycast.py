@@ -122,18 +122,19 @@ class RaycastRenderer:
         return RenderedView(camera=camera, **out)
 
     def _visibility(self, gid, t_hit, normals, origin, R, x, y) -> np.ndarray:
-        """(N, L) uint8: 1 where light j reaches pixel i's surface point (no shadow test for lights without shadows)."""
+        """(N, L) uint8: 0 where pixel i's surface point lies in light j's shadow (see lit_kernels.shadow_rays)."""
         n, n_lights = gid.shape[0], len(self._lights)
-        visible = np.ones((n, n_lights), np.uint8)
+        visible = np.full((n, n_lights), lit_kernels.UNTESTED, np.uint8)
         if not self._casts.any():
             return visible
         if n not in self._shadow_buf:
             cap = n * int(self._casts.sum())
             self._shadow_buf[n] = (np.empty((cap, 6), np.float32), np.empty(cap, np.int32), np.empty(cap, np.int32))
         rays, ray_pixel, ray_light = self._shadow_buf[n]
-        k = lit_kernels.shadow_rays(gid, t_hit, normals, origin, R, x, y, self._miss, self._light_pos, self._casts,
-                                    rays, ray_pixel, ray_light)
-        if k:
-            occluded = self._rs.test_occlusions(self._o3d.core.Tensor.from_numpy(rays[:k]), tnear=0.0, tfar=1.0).numpy()
-            lit_kernels.mark_shadowed(occluded, ray_pixel[:k], ray_light[:k], visible)
+        for coarse in (True, False):
+            k = lit_kernels.shadow_rays(gid, t_hit, normals, origin, R, x, y, self._miss, self._light_pos, self._casts,
+                                        rays, ray_pixel, ray_light, visible, coarse)
+            if k:
+                occluded = self._rs.test_occlusions(self._o3d.core.Tensor.from_numpy(rays[:k]), tnear=0.0, tfar=1.0).numpy()
+                lit_kernels.mark_shadowed(occluded, ray_pixel[:k], ray_light[:k], visible)
         return visible
