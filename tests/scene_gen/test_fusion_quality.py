@@ -127,7 +127,8 @@ def test_density_objects_denser_than_background_and_capped(small_dataset):
 def test_degenerate_views_give_a_valid_smaller_cloud_or_a_clear_failure(tmp_path):
     """Acceptance 5: an all-invalid view and a view looking away change nothing; one view gives a smaller cloud;
     a scan that measures nothing is a recorded failure with no file written."""
-    cfg, scene, renderer, views = _scan("vanilla", 7, ("sensor.width=212", "sensor.height=120"))
+    # no room: the view looking up must see nothing (in a room it sees the ceiling)
+    cfg, scene, renderer, views = _scan("vanilla", 7, ("sensor.width=212", "sensor.height=120", "scene.room=false"))
     measured = [v.measured for v in views]
     base = _fuse(cfg, measured)
     blank = dataclasses.replace(measured[0], depth=np.zeros_like(measured[0].depth))
