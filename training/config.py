@@ -63,6 +63,10 @@ class DataConfig:
     num_workers: int = field(default=2, metadata=in_range(0, 64))
     # validate on at most this many val scenes (0: all)
     val_max_scenes: int = field(default=0, metadata=non_negative())
+    # train crops: "random" (nearest max_points to a random point) or "object" (training.sampling.ObjectCrop:
+    # centred on a random point of a random object with probability crop_object_share)
+    crop: Literal["random", "object"] = "random"
+    crop_object_share: float = field(default=0.9, metadata=in_range(0.0, 1.0))
 
     def validate(self) -> None:
         if self.train_ratios and len(self.train_ratios) != len(self.train):
@@ -131,6 +135,10 @@ class LossConfig:
     offset_weight: float = field(default=1.0, metadata=non_negative())
     direction_weight: float = field(default=1.0, metadata=non_negative())
     label_smoothing: float = field(default=0.0, metadata=in_range(0.0, 0.5))
+    # per-class CE weights from the train set's label counts (training.sampling.class_weights):
+    # "none" or "inverse_freq" (w_c ~ share_c ** -class_weight_power, point-weighted mean 1)
+    class_weighting: Literal["none", "inverse_freq"] = "none"
+    class_weight_power: float = field(default=0.5, metadata=in_range(0.0, 2.0))
 
 
 @dataclass(frozen=True)

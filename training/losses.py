@@ -5,7 +5,8 @@ the caller, so that a DDP run and a single-process run over the same global batc
 same objective: the denominators are the GLOBAL counts (all-reduced over processes) and each
 process scales its loss by the number of processes, which DDP's gradient averaging undoes.
 
-    seg    = sum_i CE(logits_i, segment_i) / #(segment != -1)
+    seg    = sum_i w_{y_i} CE(logits_i, segment_i) / sum_i w_{y_i}   over segment_i != -1
+             (w = per-class weights, all 1 unless loss.class_weighting is set; see training/sampling.py)
     offset = sum_{i in objects} |o_i - (c_inst(i) - p_i)|_1 / #objects        (metres)
     dir    = sum_{i in objects} -cos(o_i, c_inst(i) - p_i) / #objects
     total  = w_seg * seg + w_offset * offset + w_dir * dir
@@ -76,13 +77,20 @@ def _full(t: torch.Tensor) -> torch.Tensor:
     return t.float() if t.dtype in (torch.float16, torch.bfloat16) else t
 
 
-def loss_sums(out: dict[str, torch.Tensor], batch: dict, cfg: LossConfig) -> LossSums:
-    """Summed loss parts of a model output on a collated batch (segment, instance, coord, offset)."""
+def loss_sums(out: dict[str, torch.Tensor], batch: dict, cfg: LossConfig,
+              class_weight: torch.Tensor | None = None) -> LossSums:
+    """Summed loss parts of a model output on a collated batch (segment, instance, coord, offset).
+
+    `class_weight` (C,) float: per-class CE weights; the seg count is then the summed weight of the
+    labelled points, so `combine` divides by it (a weighted mean, the same in DDP and one process).
+    """
     logits = _full(out["seg_logits"])
     segment = batch["segment"].to(logits.device)
-    seg = F.cross_entropy(logits, segment, ignore_index=IGNORE_LABEL, reduction="sum",
+    w = None if class_weight is None else class_weight.to(logits.device, logits.dtype)
+    seg = F.cross_entropy(logits, segment, weight=w, ignore_index=IGNORE_LABEL, reduction="sum",
                           label_smoothing=cfg.label_smoothing)
-    seg_count = (segment != IGNORE_LABEL).sum().to(logits.dtype)
+    valid = segment != IGNORE_LABEL
+    seg_count = valid.sum().to(logits.dtype) if w is None else w[segment[valid]].sum()
     pred = _full(out["offset"])
     coord = batch["coord"].to(pred.device, pred.dtype)
     instance = batch["instance"].to(pred.device)

@@ -29,6 +29,7 @@ from contextlib import nullcontext
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import numpy as np
 import torch
 import yaml
 from torch.utils.data import DataLoader, Dataset
@@ -46,6 +47,7 @@ from loaders.torch import (
     eval_transforms,
     train_transforms,
 )
+from loaders.torch.dataset import load_sample
 from loaders.toscene import TosceneDataset, discover, read_split_list
 from toolkit.config import config_to_dict
 from toolkit.errors import ConfigError, FormatError, OutputError
@@ -73,6 +75,7 @@ from training.distributed import (
 from training.losses import combine, loss_sums
 from training.metrics_log import ConfusionMatrix, MetricsLogger
 from training.models import build_model
+from training.sampling import class_weights, label_counts, recipe_transforms
 
 # ----------------------------------------------------------------------------------------------- data
 
@@ -110,9 +113,32 @@ def source_files(source: str, variant: str, split: str) -> list[Path]:
 
 
 def _train_transform(cfg: DataConfig) -> Callable:
+    if cfg.crop == "object":
+        return recipe_transforms(cfg.voxel_size, cfg.max_points, cfg.augment, "object", cfg.crop_object_share)
     if cfg.augment:
         return train_transforms(cfg.voxel_size, cfg.max_points)
     return Compose([GridSample(cfg.voxel_size, return_inverse=False), Crop(cfg.max_points)])
+
+
+def train_label_counts(train_set: Dataset, num_classes: int, voxel_size: float) -> np.ndarray:
+    """(C,) points per class of the train scenes, voxelised at `voxel_size` (first point per voxel).
+
+    Reads every file of a ToSceneTorchDataset (or of each source of a MixedDataset) once, without
+    augmentation or crops; any other dataset is iterated once as it is.
+    """
+    sets = [s.dataset for s in train_set.sources] if isinstance(train_set, MixedDataset) else [train_set]
+    segments = []
+    for ds in sets:
+        if isinstance(ds, ToSceneTorchDataset):
+            grid = GridSample(voxel_size, return_inverse=False, random_point=False)
+            for f in ds.files:
+                data = load_sample(f)
+                if "segment_raw" in data:
+                    seg = ds.label_map.encode(data["segment_raw"])
+                    segments.append(grid({"coord": data["coord"], "segment": seg}, None)["segment"])
+        else:
+            segments.extend(np.asarray(ds[i]["segment"]) for i in range(len(ds)))
+    return label_counts(segments, num_classes)
 
 
 def build_datasets(cfg: DataConfig, seed: int) -> tuple[Dataset, Dataset | None, int, tuple[str, ...]]:
@@ -273,6 +299,19 @@ def train(cfg: TrainConfig, out_dir: str | os.PathLike[str] | None = None, resum
     def amp_ctx():
         return torch.autocast(device_type="cuda", dtype=amp_dtype) if use_amp else nullcontext()
 
+    class_weight = None
+    if cfg.loss.class_weighting != "none":
+        counts = train_label_counts(train_set, n_classes, cfg.data.voxel_size)
+        class_weight = torch.tensor(class_weights(counts, cfg.loss.class_weighting, cfg.loss.class_weight_power),
+                                    dtype=dtype, device=device)
+        if info.is_main:
+            names = class_names or tuple(str(i) for i in range(n_classes))
+            write_text_atomic(out / "class_weights.yaml", yaml.safe_dump(
+                {"mode": cfg.loss.class_weighting, "power": cfg.loss.class_weight_power,
+                 "classes": {str(n): {"points": int(c), "weight": round(float(w), 5)}
+                             for n, c, w in zip(names, counts, class_weight.tolist(), strict=True)}},
+                sort_keys=False))
+
     start_epoch, step, best = 1, 0, float("nan")
     if state is not None:
         model.load_state_dict(state["model"])
@@ -310,7 +349,7 @@ def train(cfg: TrainConfig, out_dir: str | os.PathLike[str] | None = None, resum
                 batch = to_device(batch, device, dtype)
                 with amp_ctx():
                     out_dict = ddp_model(batch)
-                sums = loss_sums(out_dict, batch, cfg.loss)
+                sums = loss_sums(out_dict, batch, cfg.loss, class_weight)
                 counts = all_reduce_sum(sums.counts().detach().clone())
                 parts = combine(sums, cfg.loss, counts, scale=float(info.world_size))
                 optimizer.zero_grad(set_to_none=True)
