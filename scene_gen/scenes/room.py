@@ -3,7 +3,7 @@
 Without it a camera that looks past the table sees nothing (depth 0), unlike any real scan. With
 `scene.room` on, every view ray ends on a surface at a realistic depth: walls 1.4-2.6 m beyond the
 table's edges (outside every scan path: cameras stay within 1 m of the table), a ceiling 2.5-3.0 m
-high, and on the floor along the walls a few shelves (NYU40 15), boxes (29) and a second table (7).
+high, and on the floor along the walls a few shelves (NYU40 15), boxes (29) and a desk (14: NYU40 id 7 stays the one table the objects stand on).
 Background elements are instance 0 with NYU40 ids; fusion's `depth_max` (1.5 m) and the background
 thinning keep the fused cloud's density as before (far walls fall outside the fused range).
 Frame: world, z up, floor top at z = 0, table centred at x = y = 0. Metres.
@@ -18,7 +18,7 @@ import trimesh
 
 from scene_gen.scenes.table import FLOOR_COLORS, TABLE_COLORS, WALL_COLORS, TableSpec, _box, _colored_asset, _part_elements
 from toolkit.contracts import SceneElement
-from toolkit.taxonomy import FLOOR_ID, TABLE_ID, WALL_ID
+from toolkit.taxonomy import DESK_ID, FLOOR_ID, WALL_ID
 
 CEILING_ID = 22
 SHELVES_ID = 15
@@ -124,7 +124,7 @@ def furniture(rng: np.random.Generator, room: RoomSpec, count: int) -> list[Scen
             parts += [_box((0.05, 0.05, h - 0.03), (sx * (w / 2 - 0.05), sy * (d / 2 - 0.05), (h - 0.03) / 2))
                       for sx in (-1, 1) for sy in (-1, 1)]
             rgb = TABLE_COLORS[rng.integers(len(TABLE_COLORS))]
-            out += _part_elements(f"procedural/table2_{k}", TABLE_ID, parts, rgb, _at(*at_wall(d + 0.05), yaw=yaw))
+            out += _part_elements(f"procedural/desk{k}", DESK_ID, parts, rgb, _at(*at_wall(d + 0.05), yaw=yaw))
     return out
 
 

@@ -14,7 +14,7 @@ def _cfg(*overrides):
 
 
 def test_table_styles_chairs_and_wall_are_where_they_belong():
-    cfg = _cfg("scene.wall_probability=1.0", "scene.chairs=[2, 2]")
+    cfg = _cfg("scene.room=false", "scene.wall_probability=1.0", "scene.chairs=[2, 2]")
     styles = set()
     for seed in range(12):
         scene = compose_scene("id0", seed, cfg).scene

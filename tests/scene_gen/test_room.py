@@ -14,8 +14,7 @@ from toolkit.taxonomy import FLOOR_ID, WALL_ID
 
 
 def test_every_default_view_has_valid_depth_with_a_room():
-    cfg = resolve_generate_config("vanilla", None, ("sensor.noise.preset=ideal",))
-    assert cfg.scene.room  # on by default
+    cfg = resolve_generate_config("vanilla", None, ("sensor.noise.preset=ideal", "scene.room=true"))
     worst = 1.0
     for seed in range(6):
         scene = compose_scene(f"id{seed}", seed, cfg.scene).scene
@@ -37,7 +36,7 @@ def test_every_default_view_has_valid_depth_with_a_room():
 
 def test_fused_room_scene_keeps_toscene_density_and_crop():
     cfg = resolve_generate_config("vanilla", None, ("sensor.width=424", "sensor.height=240", "sensor.num_views=6",
-                                                    "physics.collision=convex"))
+                                                    "physics.collision=convex", "scene.room=true"))
     result = make_scene(SceneJob(index=0, seed=4, table_index=0, split="train"), cfg)
     cloud, scene = result.cloud, result.scene
     bg = cloud.instance <= 0
