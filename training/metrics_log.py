@@ -1,4 +1,4 @@
-"""Validation metrics (confusion matrix, mIoU) and the per-epoch log (metrics.csv + TensorBoard).
+"""Validation metrics (confusion matrix, mIoU, mAcc) and the per-epoch log (metrics.csv, curves.png, TensorBoard).
 
 mIoU here is the mean IoU over the classes of the label map that occur in the ground truth or the
 predictions of the evaluated points (union > 0); points labelled -1 are skipped. The full
@@ -18,7 +18,7 @@ import numpy as np
 import torch
 
 from toolkit.conventions import IGNORE_LABEL
-from toolkit.io import write_text_atomic
+from toolkit.io import write_bytes_atomic, write_text_atomic
 
 
 class ConfusionMatrix:
@@ -47,6 +47,14 @@ class ConfusionMatrix:
         iou = self.iou()
         return float(np.nanmean(iou)) if np.isfinite(iou).any() else float("nan")
 
+    def mean_accuracy(self) -> float:
+        """Mean over classes with ground truth of TP / (TP + FN) (NaN if no class has ground truth)."""
+        m = self.matrix.to(torch.float64).numpy()
+        gt = m.sum(1)
+        if not (gt > 0).any():
+            return float("nan")
+        return float(np.mean(np.diag(m)[gt > 0] / gt[gt > 0]))
+
     def accuracy(self) -> float:
         m = self.matrix
         total = int(m.sum())
@@ -60,7 +68,7 @@ def miou_of(pred: torch.Tensor, target: torch.Tensor, num_classes: int) -> float
 
 
 METRIC_COLUMNS = ("epoch", "step", "lr", "seconds", "train_loss", "train_seg", "train_offset", "train_direction",
-                  "val_miou", "val_acc", "val_seconds")
+                  "val_miou", "val_acc", "val_seconds", "val_macc")
 
 
 def _fmt(v: object) -> str:
@@ -77,8 +85,9 @@ class MetricsLogger:
     """
 
     def __init__(self, out_dir: str | Path, enabled: bool = True, resume_epoch: int | None = None,
-                 tensorboard: bool = True) -> None:
+                 tensorboard: bool = True, curves: bool = True) -> None:
         self.path = Path(out_dir) / "metrics.csv"
+        self.curves = curves  # curves.png beside metrics.csv, redrawn after every epoch (training.plots)
         self.enabled = enabled
         self.rows: list[dict[str, str]] = []
         self.writer = None
@@ -104,6 +113,10 @@ class MetricsLogger:
         w.writeheader()
         w.writerows(self.rows)
         write_text_atomic(self.path, buf.getvalue())
+        if self.curves:
+            from training.plots import curves_png
+
+            write_bytes_atomic(self.path.with_name("curves.png"), curves_png(self.rows, title=str(self.path.parent.name)))
         if self.writer is not None:
             step = int(values["epoch"])
             for k, v in values.items():

@@ -4,7 +4,9 @@
 
 Output folder (rank 0 writes):
     config.yaml               the resolved config (model.num_classes filled in)
-    metrics.csv               one row per epoch: lr, seconds, train loss parts, val mIoU / accuracy
+    metrics.csv               one row per epoch: lr, seconds, train loss parts, val mIoU / accuracy / mAcc
+    curves.png                train loss per epoch, val mIoU and mAcc per evaluation (training.plots)
+    class_weights.yaml        points and CE weight per class, when loss.class_weighting is set
     tensorboard/              the same scalars, when the `tensorboard` package is installed
     checkpoints/last.pt       after every epoch; best.pt at the best val mIoU; epoch_NNNN.pt if asked
 
@@ -217,6 +219,15 @@ def evaluate(model: torch.nn.Module, dataset: Dataset, num_classes: int, device:
 
     Scenes are split over processes (i = rank, rank + W, ...) and the confusion matrices summed.
     """
+    cm = evaluate_confusion(model, dataset, num_classes, device, info, amp, dtype)
+    return cm.miou(), cm.accuracy()
+
+
+@torch.no_grad()
+def evaluate_confusion(model: torch.nn.Module, dataset: Dataset, num_classes: int, device: torch.device,
+                       info: DistInfo, amp: Callable[[], object] = nullcontext,
+                       dtype: torch.dtype = torch.float32) -> ConfusionMatrix:
+    """The summed (all processes) confusion matrix of `model` over `dataset` (see `evaluate`)."""
     model.eval()
     cm = ConfusionMatrix(num_classes)
     for i in range(info.rank, len(dataset), info.world_size):
@@ -232,7 +243,7 @@ def evaluate(model: torch.nn.Module, dataset: Dataset, num_classes: int, device:
     all_reduce_sum(matrix)
     cm.matrix = matrix.cpu()
     model.train()
-    return cm.miou(), cm.accuracy()
+    return cm
 
 
 def _log(info: DistInfo, text: str) -> None:
@@ -376,14 +387,15 @@ def train(cfg: TrainConfig, out_dir: str | os.PathLike[str] | None = None, resum
             train_s = time.perf_counter() - t0
             stacked = torch.stack(parts_log) if parts_log else torch.full((1, 4), float("nan"))
             means = stacked.double().mean(dim=0).tolist()
-            miou = acc = val_s = float("nan")
+            miou = acc = macc = val_s = float("nan")
             if val_set is not None and rc.val_every and (epoch % rc.val_every == 0 or epoch == rc.epochs):
                 tv = time.perf_counter()
-                miou, acc = evaluate(model, val_set, n_classes, device, info, amp_ctx, dtype)
+                cm = evaluate_confusion(model, val_set, n_classes, device, info, amp_ctx, dtype)
+                miou, acc, macc = cm.miou(), cm.accuracy(), cm.mean_accuracy()
                 val_s = time.perf_counter() - tv
             row = {"epoch": epoch, "step": step, "lr": lr, "seconds": train_s, "train_loss": means[0],
                    "train_seg": means[1], "train_offset": means[2], "train_direction": means[3],
-                   "val_miou": miou, "val_acc": acc, "val_seconds": val_s}
+                   "val_miou": miou, "val_acc": acc, "val_seconds": val_s, "val_macc": macc}
             logger.log_epoch(row)
             result.metrics.append(row)
             result.epochs.append(epoch)

@@ -6,6 +6,8 @@ Files written into the output folder (each atomically, byte-deterministic for th
     confusion_53.csv     the summed 53 x 53 confusion matrix (rows ground truth, columns prediction)
     confusion_53.png     the same, row-normalised, as an image (matplotlib if installed, else Pillow;
                          skipped with a note in evaluation.json when neither is importable)
+    per_class_iou.png    bars of the 52-class IoU of every class with ground truth or prediction
+                         (training.plots; the plotted values are in its `tabletop:data` text chunk)
     summary.txt          the table that `tabletop evaluate` prints
 """
 
@@ -156,6 +158,17 @@ def write_report(result: EvaluationResult, out: str | os.PathLike[str]) -> dict[
     doc["confusion_png"] = how
     if png is not None:
         written["png"] = write_bytes_atomic(out / "confusion_53.png", png)
+    try:
+        importlib.import_module("matplotlib")
+    except ImportError:
+        doc["per_class_iou_png"] = "skipped: matplotlib is not installed"
+    else:
+        from training.plots import per_class_iou_png
+
+        s52 = result.semantic_52
+        written["iou_png"] = write_bytes_atomic(out / "per_class_iou.png", per_class_iou_png(
+            s52.class_names, s52.iou, title=f"52-class IoU, {len(result.scenes)} scenes"))
+        doc["per_class_iou_png"] = "matplotlib"
     written["csv"] = write_text_atomic(out / "confusion_53.csv", confusion_csv(result.confusion))
     written["summary"] = write_text_atomic(out / "summary.txt", summary_table(result))
     written["json"] = write_json_atomic(out / "evaluation.json", doc)

@@ -1,0 +1,129 @@
+"""PNG figures of training and evaluation: learning curves and per-class IoU bars (matplotlib, Agg).
+
+    curves_png(rows)                 -> bytes   train loss per epoch; val mIoU and mAcc per evaluation
+    per_class_iou_png(names, iou)    -> bytes   one bar per class with a defined IoU, sorted
+
+Each PNG carries the plotted numbers as JSON in a text chunk (key `tabletop:data`, read back with
+`png_data(path)`), so a test or a reader can check a picture against metrics.csv / evaluation.json
+without reading pixels. Output bytes are deterministic for the same inputs (no timestamp, no
+Software field).
+"""
+
+from __future__ import annotations
+
+import io
+import json
+import math
+import os
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+
+DATA_KEY = "tabletop:data"
+
+
+def _figure(w: float, h: float):
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(w, h), dpi=100)
+    FigureCanvasAgg(fig)
+    return fig
+
+
+def _png(fig, data: Mapping) -> bytes:
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", metadata={"Software": None, DATA_KEY: json.dumps(data, sort_keys=True)})
+    return buf.getvalue()
+
+
+def _finite(v: object) -> float | None:
+    try:
+        f = float(v)  # type: ignore[arg-type]
+    except (TypeError, ValueError):
+        return None
+    return None if math.isnan(f) else f
+
+
+def curve_series(rows: Sequence[Mapping[str, object]]) -> dict[str, list]:
+    """The plotted series of metrics rows (dicts with epoch, train_loss, val_miou, val_macc; str or float).
+
+    Returns {"epoch", "train_loss"} over every epoch with a loss and {"val_epoch", "val_miou",
+    "val_macc"} over the epochs that were evaluated (val_miou present).
+    """
+    out: dict[str, list] = {"epoch": [], "train_loss": [], "val_epoch": [], "val_miou": [], "val_macc": []}
+    for r in rows:
+        e = int(float(r["epoch"]))  # type: ignore[arg-type]
+        loss = _finite(r.get("train_loss"))
+        if loss is not None:
+            out["epoch"].append(e)
+            out["train_loss"].append(loss)
+        miou = _finite(r.get("val_miou"))
+        if miou is not None:
+            out["val_epoch"].append(e)
+            out["val_miou"].append(miou)
+            macc = _finite(r.get("val_macc"))
+            out["val_macc"].append(macc)
+    return out
+
+
+def curves_png(rows: Sequence[Mapping[str, object]], title: str = "") -> bytes:
+    """Learning curves of metrics rows (see `curve_series`): loss (left), val mIoU / mAcc (right)."""
+    s = curve_series(rows)
+    fig = _figure(10, 4)
+    ax1, ax2 = fig.add_subplot(1, 2, 1), fig.add_subplot(1, 2, 2)
+    ax1.plot(s["epoch"], s["train_loss"], "-o", ms=3, color="tab:red")
+    ax1.set_xlabel("epoch")
+    ax1.set_ylabel("train loss (seg + offset + direction)")
+    ax1.set_title("training loss per epoch")
+    ax1.grid(alpha=0.3)
+    ax2.plot(s["val_epoch"], s["val_miou"], "-o", ms=4, label="val mIoU", color="tab:blue")
+    macc = [float("nan") if v is None else v for v in s["val_macc"]]
+    ax2.plot(s["val_epoch"], macc, "-s", ms=4, label="val mAcc", color="tab:green")
+    ax2.set_ylim(0, 1)
+    ax2.set_xlabel("epoch")
+    ax2.set_title("validation (label-map classes)")
+    ax2.grid(alpha=0.3)
+    ax2.legend(loc="best")
+    if s["epoch"]:
+        lo, hi = min(s["epoch"]), max(s["epoch"])
+        for ax in (ax1, ax2):
+            ax.set_xlim(lo - 0.5, hi + 0.5)
+    if title:
+        fig.suptitle(title)
+    fig.tight_layout()
+    return _png(fig, s)
+
+
+def per_class_iou_png(names: Sequence[str], iou: Sequence[float | None], title: str = "per-class IoU") -> bytes:
+    """Horizontal bars of the classes with a defined IoU, highest first; mean as a dashed line."""
+    pairs = [(n, float(v)) for n, v in zip(names, iou, strict=True) if _finite(v) is not None]
+    pairs.sort(key=lambda p: (-p[1], p[0]))
+    data = {"class": [p[0] for p in pairs], "iou": [p[1] for p in pairs]}
+    fig = _figure(8, max(3.0, 0.22 * len(pairs) + 1.2))
+    ax = fig.add_subplot(1, 1, 1)
+    y = list(range(len(pairs)))
+    ax.barh(y, data["iou"], color="tab:blue")
+    ax.set_yticks(y, data["class"], fontsize=7)
+    ax.invert_yaxis()
+    ax.set_xlim(0, 1)
+    ax.set_xlabel("IoU")
+    if pairs:
+        mean = sum(data["iou"]) / len(pairs)
+        ax.axvline(mean, color="k", ls="--", lw=1)
+        title = f"{title} (mean {mean:.3f} over {len(pairs)} classes)"
+    ax.set_title(title, fontsize=9)
+    ax.grid(axis="x", alpha=0.3)
+    fig.tight_layout()
+    return _png(fig, data)
+
+
+def png_data(path: str | os.PathLike[str]) -> dict:
+    """The JSON a figure of this module stored in its PNG text chunk (ValueError if none)."""
+    from PIL import Image
+
+    with Image.open(Path(path)) as im:
+        im.load()
+        text = im.info.get(DATA_KEY)
+    if text is None:
+        raise ValueError(f"{path}: no {DATA_KEY!r} text chunk (not a tabletop figure)")
+    return json.loads(text)
