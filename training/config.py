@@ -143,8 +143,9 @@ class LossConfig:
 
 @dataclass(frozen=True)
 class OptimConfig:
-    """SGD with momentum and a MultiStepLR schedule (milestones in epochs)."""
+    """SGD with momentum (the paper's) or AdamW, and a MultiStepLR schedule (milestones in epochs)."""
 
+    name: Literal["sgd", "adamw"] = "sgd"
     lr: float = field(default=0.1, metadata=positive())
     momentum: float = field(default=0.9, metadata=in_range(0.0, 0.999))
     weight_decay: float = field(default=1e-4, metadata=non_negative())

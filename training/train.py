@@ -253,8 +253,11 @@ def _log(info: DistInfo, text: str) -> None:
 
 def _make_optimizer(model: torch.nn.Module, cfg: TrainConfig) -> tuple[torch.optim.Optimizer, object]:
     o = cfg.optim
-    opt = torch.optim.SGD(model.parameters(), lr=o.lr, momentum=o.momentum, weight_decay=o.weight_decay,
-                          nesterov=o.nesterov and o.momentum > 0)
+    if o.name == "adamw":  # momentum / nesterov do not apply; betas are torch's defaults (0.9, 0.999)
+        opt: torch.optim.Optimizer = torch.optim.AdamW(model.parameters(), lr=o.lr, weight_decay=o.weight_decay)
+    else:
+        opt = torch.optim.SGD(model.parameters(), lr=o.lr, momentum=o.momentum, weight_decay=o.weight_decay,
+                              nesterov=o.nesterov and o.momentum > 0)
     sched = torch.optim.lr_scheduler.MultiStepLR(opt, milestones=o.milestone_epochs(cfg.train.epochs), gamma=o.gamma)
     return opt, sched
 

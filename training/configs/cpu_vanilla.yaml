@@ -1,7 +1,8 @@
 # The CPU recipe that learns (docs/training.md): about 1 hour of training on one core of a 2-core machine.
 # Differences from cpu.yaml, each measured in docs/training.md: crops of 8k points centred on a random
 # object (cpu.yaml's random 12k crops were 84 % background and 13 % held no object) and an
-# inverse-square-root class-frequency weighted cross-entropy (unweighted, small classes were never learnt).
+# inverse-square-root class-frequency weighted cross-entropy (unweighted, small classes were never learnt),
+# and AdamW (SGD 0.05 had learnt only the class prior after 2 epochs: val mIoU 0.025).
 #   tabletop generate --out data/van --preset vanilla --num-scenes 350 --seed 101 \
 #       sensor.width=424 sensor.height=240 sensor.num_views=6 physics.collision=convex
 #   tabletop train --config training/configs/cpu_vanilla.yaml data.train=[data/van] data.val=[data/van] --out runs/van
@@ -31,11 +32,13 @@ loss:
   class_weighting: inverse_freq
   class_weight_power: 0.5
 optim:
-  lr: 0.05
-  milestones: [10, 14]
+  name: adamw
+  lr: 0.002
+  weight_decay: 0.01
+  milestones: [8, 11]
   gamma: 0.2
 train:
-  epochs: 16
+  epochs: 12
   val_every: 2
   batch_size: 2
   seed: 0
