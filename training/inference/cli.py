@@ -94,7 +94,9 @@ def run_segment(args: argparse.Namespace) -> int:
         raise ConfigError(f"--min-points must be >= 1, got {args.min_points}")
     scenes = scene_inputs(args.inputs)
     out = ensure_writable_dir(args.out)
-    seg = Segmenter.from_checkpoint(args.model, device=args.device, scorenet=args.scorenet)
+    from training.models_zoo import resolve_model
+
+    seg = Segmenter.from_checkpoint(resolve_model(args.model), device=args.device, scorenet=args.scorenet)
     # the defaults scaled to the model's voxel size, then what the command line sets
     cfg = seg.instances
     cfg = dataclasses.replace(cfg, nms_iou=args.nms_iou, clustering=dataclasses.replace(
@@ -145,7 +147,8 @@ def register_segment(sub: argparse._SubParsersAction) -> None:
     p.add_argument(
         "inputs", nargs="+", metavar="INPUT", help=".npz scenes, Pointcept scene folders or folders of them"
     )
-    p.add_argument("--model", required=True, help="training checkpoint (checkpoints/best.pt or last.pt)")
+    p.add_argument("--model", required=True, help="training checkpoint (checkpoints/best.pt or last.pt) or the name of a shipped "
+                   "model (`default`: see training/models_zoo/default.md)")
     p.add_argument("--out", required=True, help="output folder for <scene>.npz predictions")
     p.add_argument(
         "--scorenet", default=None, help="ScoreNet file (save_scorenet); default: mean class confidence"

@@ -1,0 +1,60 @@
+"""Shipped models: `--model NAME` resolves to training/models_zoo/NAME.pt; slim checkpoints predict as the full ones."""
+
+from __future__ import annotations
+
+import json
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from conftest import write_scenes
+
+from toolkit.cli.main import main as tabletop
+from toolkit.errors import ConfigError
+from training.checkpoint import load_checkpoint
+from training.config import load_train_config
+from training.inference.segment import Segmenter
+from training.models_zoo import ZOO, resolve_model, shipped_models, slim_checkpoint
+from training.train import train
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def test_slim_checkpoint_predicts_exactly_as_the_training_checkpoint(tmp_path):
+    scenes = write_scenes(tmp_path / "scenes", range(2))[0].parent
+    cfg = load_train_config(ROOT / "training" / "configs" / "smoke.yaml",
+                            [f"data.train=[{scenes}]", "train.threads=1", "train.epochs=2"])
+    train(cfg, tmp_path / "run")
+    full = tmp_path / "run" / "checkpoints" / "last.pt"
+    slim = slim_checkpoint(full, tmp_path / "slim.pt", {"note": "test"})
+    state = load_checkpoint(slim)
+    assert "optimizer" not in state and "rng" not in state and state["provenance"] == {"note": "test"}
+    assert slim.stat().st_size < full.stat().st_size
+    data = np.load(scenes / "id0.npz")
+    a = Segmenter.from_checkpoint(full, device="cpu").predict(data["xyz"], data["color"])
+    b = Segmenter.from_checkpoint(resolve_model(slim), device="cpu").predict(data["xyz"], data["color"])
+    assert np.array_equal(a.semantic, b.semantic) and np.array_equal(a.instance, b.instance)
+
+
+def test_unknown_model_name_is_one_clear_error():
+    with pytest.raises(ConfigError, match="no shipped model of that name"):
+        resolve_model("no_such_model")
+
+
+@pytest.mark.skipif("default" not in shipped_models(), reason="no default model shipped")
+def test_default_model_is_shipped_small_with_a_card_and_segments_a_scene_quickly(tmp_path):
+    path = resolve_model("default")
+    assert path == ZOO / "default.pt" and path.stat().st_size <= 30 * 2**20
+    card = (ZOO / "default.md").read_text()
+    for needed in ("mIoU", "AP50", "seed", "commit", "Limits"):
+        assert needed in card
+    state = load_checkpoint(path)
+    assert state["label_map"] == "toscene52+background" and state["provenance"]["test_miou_52"] >= 0.0
+    scene = write_scenes(tmp_path / "scenes", [0], points=60_000)[0]
+    t = time.perf_counter()
+    assert tabletop(["segment", "--model", "default", str(scene), "--out", str(tmp_path / "pred"),
+                     "--device", "cpu"]) == 0
+    assert time.perf_counter() - t < 5.0 * 2  # < 5 s per scene on an idle core; margin for a loaded machine
+    doc = json.loads((tmp_path / "pred" / "segment.json").read_text())
+    assert doc["model"] == "default" and len(doc["scenes"]) == 1
