@@ -206,6 +206,25 @@ class DecompositionCache:
             self._write(path, hulls, digest, settings, note)
         return ConvexDecomposition(tuple(hulls), digest, settings, seconds=seconds, from_cache=False)
 
+    def cached(self, vertices: np.ndarray, faces: np.ndarray, settings, compute) -> ConvexDecomposition:
+        """Like `decompose`, for any decomposition `compute(vertices, faces) -> [(verts, faces), ...]`
+        whose `settings` (a dataclass with `digest()`, e.g. convex_split.SplitSettings) name its method."""
+        digest = mesh_digest(vertices, faces)
+        path = self.path_for(digest, settings)
+        hit = self._read(path, digest, settings)
+        if hit is not None:
+            return hit
+        path.parent.mkdir(parents=True, exist_ok=True)
+        with _exclusive_lock(path.with_name(path.name + ".lock")):
+            hit = self._read(path, digest, settings)
+            if hit is not None:
+                return hit
+            t0 = time.perf_counter()
+            hulls = compute(vertices, faces)
+            seconds = time.perf_counter() - t0
+            self._write(path, hulls, digest, settings)
+        return ConvexDecomposition(tuple(hulls), digest, settings, seconds=seconds, from_cache=False)
+
     def _write(self, path: Path, hulls, digest: str, settings: DecompositionSettings, note: str = "") -> None:
         verts = np.concatenate([v for v, _ in hulls]) if hulls else np.zeros((0, 3))
         faces = np.concatenate([f for _, f in hulls]) if hulls else np.zeros((0, 3), np.int32)

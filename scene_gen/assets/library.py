@@ -6,6 +6,7 @@ import colorsys
 
 import numpy as np
 
+from scene_gen.assets.convex_split import cached_split_convex
 from scene_gen.assets.procedural import generate_mesh, generator_names
 from toolkit.contracts import MeshAsset
 from toolkit.errors import ConfigError
@@ -46,8 +47,12 @@ def part_colors(mesh) -> np.ndarray | None:
     return colors[:, :3].astype(np.uint8)
 
 
-def procedural_asset(class_name: str, rng: np.random.Generator, tag: str = "") -> MeshAsset:
-    """A new procedural instance of `class_name` (canonical frame, metres, one colour)."""
+def procedural_asset(class_name: str, rng: np.random.Generator, tag: str = "", collision: bool = True) -> MeshAsset:
+    """A new procedural instance of `class_name` (canonical frame, metres, one colour).
+
+    With `collision`, the asset carries its convex collision parts (`MeshAsset.collision`, from
+    `scene_gen.assets.convex_split`, cached on disk by mesh content), so physics needs no CoACD.
+    """
     if class_name not in generator_names():
         raise ConfigError(
             f"config: class {class_name!r} has no procedural generator; available: {', '.join(generator_names())}"
@@ -65,4 +70,6 @@ def procedural_asset(class_name: str, rng: np.random.Generator, tag: str = "") -
         faces=mesh.faces,
         vertex_colors=colors,
         source=f"procedural:{class_name}",
+        collision=cached_split_convex(mesh.vertices, mesh.faces) if collision else (),
+        license="procedural",
     )

@@ -113,6 +113,8 @@ class SceneWorld:
 def _cached_hulls(asset, settings: SettleSettings, cache: DecompositionCache, on_miss: str):
     """Hulls as settling made them; None when they would need a CoACD run and on_miss is "convex"."""
     mode = settings.collision
+    if mode == "auto" and asset.collision:  # shipped convex parts (procedural, imported hulls)
+        return collision_hulls(asset, settings, cache)
     if mode == "auto":
         mesh = trimesh.Trimesh(asset.vertices, asset.faces, process=False)
         if mesh.is_watertight and mesh.volume > 0 and mesh.volume >= settings.convex_ratio * mesh.convex_hull.volume:

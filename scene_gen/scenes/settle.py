@@ -30,8 +30,8 @@ class SettleSettings:
     """Attributes:
     timestep: physics step (s).  max_time: simulated-time cap (s).  rest_speed: an object is at rest
     below this linear speed (m/s) and `rest_spin` angular speed (rad/s), both averaged over a window
-    of `rest_time` seconds.  collision: "auto" (one convex hull when the mesh is nearly convex,
-    CoACD otherwise), "convex", or a CoACD preset name ("fast", "default", "fine").
+    of `rest_time` seconds.  collision: "auto" (the asset's shipped convex parts; without them one convex
+    hull when the mesh is nearly convex, CoACD otherwise), "convex", or a CoACD preset name ("fast", "default", "fine").
     convex_ratio: "auto" uses one hull when volume / hull volume is at least this.
     solref_timeconst: contact stiffness time constant (s); smaller = stiffer, less penetration.
     fell_margin: an object whose lowest point ends lower than the table top minus this (m) has fallen.
@@ -101,10 +101,17 @@ FALLEN_DEPTH = 0.05
 
 
 def collision_hulls(asset: MeshAsset, settings: SettleSettings, cache: DecompositionCache | None = None) -> list[tuple[np.ndarray, np.ndarray]]:
-    """Convex parts (vertices, faces) in the asset frame used for the asset's collisions."""
+    """Convex parts (vertices, faces) in the asset frame used for the asset's collisions.
+
+    "auto": the asset's own convex parts when it ships them (`asset.collision`: procedural generators,
+    libraries imported with hulls), else one hull for a nearly convex mesh, else CoACD ("fast").
+    "convex": one hull. A preset name: CoACD with that preset, whatever the asset ships.
+    """
     mode = settings.collision
     if mode == "convex":
         return convex_hull_parts(asset.vertices, asset.faces)
+    if mode == "auto" and asset.collision:
+        return [_part_hull(p.vertices, p.faces) for p in asset.collision]
     if mode == "auto":
         mesh = trimesh.Trimesh(asset.vertices, asset.faces, process=False)
         if mesh.is_watertight and mesh.volume > 0 and mesh.volume >= settings.convex_ratio * mesh.convex_hull.volume:
@@ -112,6 +119,13 @@ def collision_hulls(asset: MeshAsset, settings: SettleSettings, cache: Decomposi
         mode = "fast"
     cache = cache or DecompositionCache()
     return list(cache.decompose(asset.vertices, asset.faces, preset(mode)).hulls)
+
+
+def _part_hull(vertices: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """A shipped convex part as (vertices, faces); faces recomputed as its hull when it has none."""
+    if len(faces) == 0:
+        return convex_hull_parts(vertices, np.zeros((0, 3), np.int64))[0]
+    return np.asarray(vertices, np.float64), np.asarray(faces, np.int32)
 
 
 def _quat_wxyz(R: np.ndarray) -> np.ndarray:
