@@ -35,7 +35,7 @@ from scipy.spatial import ConvexHull, QhullError
 from toolkit.contracts import ConvexPart
 
 #: Bump when the splitting changes, so cached parts of an older method are not reused.
-METHOD_VERSION = 1
+METHOD_VERSION = 2
 _AXES = np.eye(3)
 _DIAGONALS = np.array([[1.0, 1.0, 0.0], [1.0, -1.0, 0.0]]) / np.sqrt(2.0)
 #: Positions (share of the box) of extra cuts across the longest side of a piece.
@@ -52,6 +52,7 @@ class SplitSettings:
         differs from itself by at most `revolved_share` of its volume) when plain cuts do not converge:
         it is first cut into `sectors` sectors, and the result with the smaller hull volume is kept.
     simplify: the mesh is first simplified by manifold3d within this distance (m).
+    convex_ratio: a mesh with at least this share of its hull's volume is its hull (one part).
     min_volume: hulls smaller than this (m^3) are dropped (slivers a cut may shave off).
     """
 
@@ -63,6 +64,7 @@ class SplitSettings:
     excess_share: float = 0.01
     gap_depth: float = 0.0008
     min_volume: float = 1e-9
+    convex_ratio: float = 0.95
 
     def digest(self) -> str:
         """Cache key of these settings and of the method's version."""
@@ -194,7 +196,10 @@ def split_convex(vertices: np.ndarray, faces: np.ndarray, settings: SplitSetting
     solid = solid.simplify(settings.simplify)
     root = _piece(solid)
     total = root.volume
-    done = _greedy([root], False, settings.max_parts, total, settings)
+    if total >= settings.convex_ratio * root.hull_volume:  # nearly convex: its hull (as settling did before)
+        done = [root]
+    else:
+        done = _greedy([root], False, settings.max_parts, total, settings)
     if len(done) >= settings.max_parts - 1 and not all(_fits(p, total, settings) for p in done):
         # the plain cuts did not converge: a (partly) revolved wall may split better into sectors first
         # its axis: through the middle of its base (a handle moves the box centre off a pan's axis)
