@@ -47,16 +47,18 @@ def _finite(v: object) -> float | None:
 def curve_series(rows: Sequence[Mapping[str, object]]) -> dict[str, list]:
     """The plotted series of metrics rows (dicts with epoch, train_loss, val_miou, val_macc; str or float).
 
-    Returns {"epoch", "train_loss"} over every epoch with a loss and {"val_epoch", "val_miou",
+    Returns {"epoch", "train_loss", "train_seg"} over every epoch with a loss and {"val_epoch", "val_miou",
     "val_macc"} over the epochs that were evaluated (val_miou present).
     """
-    out: dict[str, list] = {"epoch": [], "train_loss": [], "val_epoch": [], "val_miou": [], "val_macc": []}
+    out: dict[str, list] = {"epoch": [], "train_loss": [], "train_seg": [], "val_epoch": [], "val_miou": [],
+                            "val_macc": []}
     for r in rows:
         e = int(float(r["epoch"]))  # type: ignore[arg-type]
         loss = _finite(r.get("train_loss"))
         if loss is not None:
             out["epoch"].append(e)
             out["train_loss"].append(loss)
+            out["train_seg"].append(_finite(r.get("train_seg")))
         miou = _finite(r.get("val_miou"))
         if miou is not None:
             out["val_epoch"].append(e)
@@ -71,9 +73,12 @@ def curves_png(rows: Sequence[Mapping[str, object]], title: str = "") -> bytes:
     s = curve_series(rows)
     fig = _figure(10, 4)
     ax1, ax2 = fig.add_subplot(1, 2, 1), fig.add_subplot(1, 2, 2)
-    ax1.plot(s["epoch"], s["train_loss"], "-o", ms=3, color="tab:red")
+    ax1.plot(s["epoch"], s["train_loss"], "-o", ms=3, color="tab:red", label="total (seg + offset + direction)")
+    seg = [float("nan") if v is None else v for v in s["train_seg"]]
+    ax1.plot(s["epoch"], seg, "-^", ms=3, color="tab:purple", label="semantic cross-entropy")
+    ax1.legend(loc="best", fontsize=8)
     ax1.set_xlabel("epoch")
-    ax1.set_ylabel("train loss (seg + offset + direction)")
+    ax1.set_ylabel("train loss")
     ax1.set_title("training loss per epoch")
     ax1.grid(alpha=0.3)
     ax2.plot(s["val_epoch"], s["val_miou"], "-o", ms=4, label="val mIoU", color="tab:blue")

@@ -47,6 +47,7 @@ def test_train_writes_curves_png_whose_data_are_the_metrics_csv(tmp_path):
     data = png_data(png)
     assert data["epoch"] == [1, 2, 3, 4]
     assert np.allclose(data["train_loss"], [r["train_loss"] for r in rows])
+    assert np.allclose(data["train_seg"], [r["train_seg"] for r in rows])
     evaluated = [r for r in rows if not math.isnan(r["val_miou"])]
     assert data["val_epoch"] == [int(r["epoch"]) for r in evaluated] == [2, 4]
     assert np.allclose(data["val_miou"], [r["val_miou"] for r in evaluated])
