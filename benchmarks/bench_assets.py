@@ -1,4 +1,5 @@
-"""Asset costs: procedural generation time per class, and CoACD decomposition time per preset.
+"""Asset costs: procedural generation time per class, the same with appearance (materials, textures),
+convex collision parts (convex_split) per mesh, and CoACD decomposition time per preset.
 
     python benchmarks/bench_assets.py [--samples 20] [--decompose mug,book,can] [--presets fast,default]
 """
@@ -12,7 +13,10 @@ import time
 
 import numpy as np
 
+from scene_gen.assets.appearance import TEXTURED
 from scene_gen.assets.collision import PRESETS, DecompositionCache
+from scene_gen.assets.convex_split import split_convex
+from scene_gen.assets.library import procedural_asset
 from scene_gen.assets.procedural import generate_mesh, generator_names
 from toolkit.taxonomy import tabletop_class
 
@@ -37,6 +41,29 @@ def main() -> None:
         tight = np.mean([m.is_watertight for m in meshes])
         print(f"  {name:<16} {ms:7.2f} ms  {faces:6d} faces  {tight:5.0%}")
     print(f"  median over {len(times)} classes: {statistics.median(times):.2f} ms, max {max(times):.2f} ms")
+
+    print(f"procedural assets with appearance (materials, palette colours, texture atlas), no collision: "
+          f"{args.samples} per class")
+    full = []
+    for name in generator_names():
+        rng = np.random.default_rng(0)
+        t0 = time.perf_counter()
+        for _ in range(args.samples):
+            procedural_asset(name, rng, collision=False)
+        full.append((time.perf_counter() - t0) / args.samples * 1e3)
+    print(f"  median over {len(full)} classes: {statistics.median(full):.2f} ms, max {max(full):.2f} ms per asset "
+          f"(textured classes: {', '.join(sorted(TEXTURED))})")
+
+    print("convex collision parts (convex_split, uncached), one mesh per class: ms per mesh, parts")
+    split_ms, counts = [], []
+    for name in generator_names():
+        mesh = generate_mesh(name, np.random.default_rng(1), tabletop_class(name).mean_size)
+        t0 = time.perf_counter()
+        parts = split_convex(mesh.vertices, mesh.faces)
+        split_ms.append((time.perf_counter() - t0) * 1e3)
+        counts.append(len(parts))
+    print(f"  median {statistics.median(split_ms):.0f} ms, mean {statistics.mean(split_ms):.0f} ms, max {max(split_ms):.0f} ms; "
+          f"parts median {int(statistics.median(counts))}, max {max(counts)}")
 
     print("CoACD decomposition (s per mesh, hulls; then cache-hit ms)")
     with tempfile.TemporaryDirectory() as tmp:
