@@ -114,7 +114,7 @@ def check_amp(data: str) -> int:
         finite = all(np.isfinite(losses))
         falls = np.mean(losses[-2:]) < np.mean(losses[:2])
         if not (finite and falls):
-            problems.append(f"{amp_dtype}: losses {['%.3f' % v for v in losses]}")
+            problems.append(f"{amp_dtype}: losses {[round(float(v), 3) for v in losses]}")
         details.append(f"{amp_dtype} loss {losses[0]:.3f} -> {losses[-1]:.3f}")
     torch.cuda.synchronize()
     return _line("amp", not problems, time.perf_counter() - t0, "; ".join(problems or details) + f" ({len(losses)} steps each)")
