@@ -76,21 +76,25 @@ class SplitSettings:
 class _Piece:
     solid: Manifold
     hull: Manifold
-    points: np.ndarray  # (N, 3) the piece's vertices
-    faces: np.ndarray  # (M, 3) its triangles
     volume: float
     hull_volume: float
+    _points: np.ndarray | None = None
 
     @property
     def excess(self) -> float:
         return max(self.hull_volume - self.volume, 0.0)
 
+    @property
+    def points(self) -> np.ndarray:
+        """(N, 3) the piece's vertices (read out of manifold3d on first use)."""
+        if self._points is None:
+            self._points = np.asarray(self.solid.to_mesh().vert_properties, dtype=np.float64)[:, :3]
+        return self._points
+
 
 def _piece(solid: Manifold) -> _Piece:
     hull = solid.hull()
-    mesh = solid.to_mesh()
-    pts = np.asarray(mesh.vert_properties, dtype=np.float64)[:, :3]
-    return _Piece(solid, hull, pts, np.asarray(mesh.tri_verts, dtype=np.int64), float(solid.volume()), float(hull.volume()))
+    return _Piece(solid, hull, float(solid.volume()), float(hull.volume()))
 
 
 def _candidates(p: _Piece, revolved: bool) -> list[tuple[np.ndarray, float]]:
