@@ -42,19 +42,30 @@ def test_unknown_model_name_is_one_clear_error():
         resolve_model("no_such_model")
 
 
-@pytest.mark.skipif("default" not in shipped_models(), reason="no default model shipped")
-def test_default_model_is_shipped_small_with_a_card_and_segments_a_scene_quickly(tmp_path):
-    path = resolve_model("default")
-    assert path == ZOO / "default.pt" and path.stat().st_size <= 30 * 2**20
-    card = (ZOO / "default.md").read_text()
-    for needed in ("mIoU", "AP50", "seed", "commit", "Limits"):
-        assert needed in card
+@pytest.mark.parametrize("name", shipped_models() or [pytest.param("none", marks=pytest.mark.skip("no shipped model"))])
+def test_shipped_model_is_small_has_a_card_and_segments_a_scene_quickly(name, tmp_path):
+    path = resolve_model(name)
+    assert path == ZOO / f"{name}.pt" and path.stat().st_size <= 30 * 2**20
+    card = (ZOO / f"{name}.md").read_text()
+    for needed in ("mIoU", "AP50", "seed", "commit", "Limits", "tabletop generate", "tabletop train"):
+        assert needed in card, needed
     state = load_checkpoint(path)
-    assert state["label_map"] == "toscene52+background" and state["provenance"]["test_miou_52"] >= 0.0
+    prov = state["provenance"]
+    assert prov["generator_commit"] in card and f"{prov['test_scenes']} " in card
+    for key in ("test_miou", "test_ap50"):
+        assert f"{prov[key]:.3f}" in card, key  # the card quotes the measured numbers of the checkpoint
     scene = write_scenes(tmp_path / "scenes", [0], points=60_000)[0]
     t = time.perf_counter()
-    assert tabletop(["segment", "--model", "default", str(scene), "--out", str(tmp_path / "pred"),
-                     "--device", "cpu"]) == 0
-    assert time.perf_counter() - t < 5.0 * 2  # < 5 s per scene on an idle core; margin for a loaded machine
+    assert tabletop(["segment", "--model", name, str(scene), "--out", str(tmp_path / "pred"), "--device", "cpu"]) == 0
+    assert time.perf_counter() - t < 10.0  # < 5 s per scene on an idle core; margin for a loaded machine
     doc = json.loads((tmp_path / "pred" / "segment.json").read_text())
-    assert doc["model"] == "default" and len(doc["scenes"]) == 1
+    assert doc["model"] == name and len(doc["scenes"]) == 1
+
+
+def test_a_repository_relative_remap_of_a_checkpoint_resolves_from_any_folder(tmp_path, monkeypatch):
+    from training.models_zoo import label_map_spec
+
+    monkeypatch.chdir(tmp_path)
+    spec = label_map_spec("training/configs/objects_map.yaml")
+    assert Path(spec) == ROOT / "training" / "configs" / "objects_map.yaml"
+    assert label_map_spec("toscene52+background") == "toscene52+background"

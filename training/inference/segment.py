@@ -95,7 +95,9 @@ class Segmenter:
 
         dev = resolve_device(device)
         model, cfg = load_model(Path(path), device=dev)
-        lm = get_label_map(cfg.data.label_map)
+        from training.models_zoo import label_map_spec
+
+        lm = get_label_map(label_map_spec(cfg.data.label_map))
         if lm.num_classes != cfg.model.num_classes:
             raise ConfigError(
                 f"{path}: the model has {cfg.model.num_classes} classes but its label map "

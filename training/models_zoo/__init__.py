@@ -39,6 +39,21 @@ def resolve_model(spec: str | os.PathLike[str]) -> Path:
                       f"(shipped: {names})")
 
 
+def label_map_spec(spec: str) -> str:
+    """A checkpoint's `data.label_map` made loadable from any working folder.
+
+    Built-in names stay; a relative remap path that does not exist from here is taken relative to
+    the folder holding the `training` package (so `training/configs/objects_map.yaml`, recorded by a
+    run started in the repository root, resolves in a clone or an installed toolkit alike).
+    """
+    path = Path(spec)
+    if path.suffix.lower() in (".yaml", ".yml", ".csv") and not path.is_absolute() and not path.exists():
+        candidate = ZOO.parents[1] / path
+        if candidate.exists():
+            return str(candidate)
+    return spec
+
+
 def slim_checkpoint(src: str | os.PathLike[str], dst: str | os.PathLike[str], extra: dict | None = None) -> Path:
     """Write `src` (a training checkpoint) as an inference-only checkpoint `dst`: weights, config, label map,
     class names, epoch and best val mIoU (no optimiser, scheduler or rng state), plus `extra` metadata."""
