@@ -58,9 +58,12 @@ def class_physics(class_name: str) -> tuple[float, float]:
 def physical_properties(vertices: np.ndarray, faces: np.ndarray, density: float, friction: float) -> PhysicalProperties:
     """Mass, centre of mass and inertia of a closed mesh of uniform `density`.
 
-    The mesh must enclose a positive volume (watertight, outward winding). ContractError otherwise.
+    The mesh must enclose a positive volume (watertight once coincident vertices, e.g. duplicated along
+    texture seams, are merged; outward winding). ContractError otherwise.
     """
     mesh = trimesh.Trimesh(np.asarray(vertices, np.float64), np.asarray(faces, np.int64), process=False)
+    if not mesh.is_watertight:  # vertices duplicated along texture seams still close the surface
+        mesh.merge_vertices(merge_tex=True, merge_norm=True)
     if not mesh.is_watertight or not mesh.volume > 0:
         raise ContractError("physical properties need a watertight mesh with positive volume (outward winding)")
     mesh.density = float(density)

@@ -146,3 +146,18 @@ def test_scene_textures_are_deterministic_images():
         assert a.std() > 1.0  # a pattern, not a flat colour
     with pytest.raises(ValueError, match="kind"):
         textures.floor_texture(np.random.default_rng(0), "marble")
+
+
+@pytest.mark.parametrize("name", ["file_box", "bottle", "book"])
+def test_texture_seams_leave_mass_and_inertia_unchanged(name):
+    """Duplicated seam vertices keep the surface closed: the mass is the solid's, not its hull's."""
+    from scene_gen.assets.physics import physical_properties, physical_properties_or_hull
+
+    mesh = generate_mesh(name, np.random.default_rng(0), tabletop_class(name).mean_size)
+    a = _asset(name)
+    assert len(a.vertices) > len(mesh.vertices)  # the seams were split
+    want = physical_properties(mesh.vertices, mesh.faces, 700.0, 0.5)
+    got, used_hull = physical_properties_or_hull(a.vertices, a.faces, 700.0, 0.5)
+    assert not used_hull
+    assert got.mass == pytest.approx(want.mass, rel=1e-9)
+    assert np.allclose(got.inertia, want.inertia, rtol=1e-7, atol=1e-15)
