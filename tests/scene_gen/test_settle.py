@@ -21,10 +21,15 @@ def _lowest_z(element: SceneElement) -> float:
 
 
 def _lifted_and_tilted(scene: Scene, rng: np.random.Generator, lift: float = 0.04) -> Scene:
+    """Every object lifted by `lift`; those no taller than wide also tilted by up to 20 degrees (a tilted
+    tall one, a display or a candle, rightly topples, and off the table when it stands near the edge)."""
     objects = []
     for o in scene.objects:
         T = o.T_world_from_object.copy()
-        T[:3, :3] = T[:3, :3] @ trimesh.transformations.rotation_matrix(rng.uniform(-0.35, 0.35), [1, 0, 0])[:3, :3]
+        angle = rng.uniform(-0.35, 0.35)
+        ext = o.asset.extents
+        if ext[2] <= max(ext[0], ext[1]):
+            T[:3, :3] = T[:3, :3] @ trimesh.transformations.rotation_matrix(angle, [1, 0, 0])[:3, :3]
         T[2, 3] += lift
         objects.append(replace(o, T_world_from_object=T))
     return replace(scene, objects=tuple(objects))
