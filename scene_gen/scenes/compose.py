@@ -6,13 +6,15 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from scene_gen.assets.library import sample_color
+from scene_gen.assets.appearance import sample_appearance
+from scene_gen.assets.materials import draw_material
 from scene_gen.scenes.class_mix import draw_objects
-from scene_gen.scenes.room import make_room
-from scene_gen.sensor.lighting import sample_lights
 from scene_gen.scenes.layout import PlacementSettings, cached_stable_rest_poses, place_objects, place_on_hosts
+from scene_gen.scenes.room import make_room
 from scene_gen.scenes.table import make_chairs, make_floor, make_table, make_wall, sample_table_spec
+from scene_gen.sensor.lighting import sample_lights
 from toolkit.contracts import MeshAsset, Scene
+from toolkit.contracts.types import DEFAULT_MATERIAL
 from toolkit.seeding import make_rng
 from toolkit.taxonomy import class_name
 
@@ -42,12 +44,16 @@ class ComposedScene:
     skipped: tuple[str, ...]
 
 
-def recolored(asset: MeshAsset, rgb: np.ndarray) -> MeshAsset:
-    """`asset` painted in `rgb` when it has one colour; assets with painted parts keep theirs."""
-    colors = asset.vertex_colors
-    if len(colors) and np.all(colors == colors[0]):
-        return replace(asset, vertex_colors=np.broadcast_to(rgb, colors.shape))
-    return asset
+def dressed(rng: np.random.Generator, asset: MeshAsset) -> MeshAsset:
+    """This scene's appearance of a drawn asset (`scene_gen.assets.appearance.sample_appearance`): procedural
+    meshes get new palette colours, prints and materials; YCB meshes keep their real objects' colours and get
+    a material of their class; library meshes keep their look and get a material where they have none."""
+    if asset.source.startswith("ycb:"):
+        if asset.materials == (DEFAULT_MATERIAL,):
+            cls = class_name(asset.class_id) if asset.class_id != 40 else "otherprop"
+            return replace(asset, materials=(draw_material(rng, cls, 0),))
+        return asset
+    return sample_appearance(rng, asset)
 
 
 def compose_scene(scene_id: str, seed: int, cfg) -> ComposedScene:
@@ -73,10 +79,9 @@ def compose_scene(scene_id: str, seed: int, cfg) -> ComposedScene:
     classes = [name for _, name in picks]
     asset_rng = make_rng(seed, "assets")
     assets = [offer.source.draw(name, asset_rng) for offer, name in picks]
-    # procedural pool meshes fix geometry; one-colour ones get a colour of their own in every scene
+    # pool meshes fix geometry; colours, prints and materials are this scene's own
     color_rng = make_rng(seed, "colors")
-    assets = [recolored(a, sample_color(color_rng, n)) if a.source.startswith("procedural:") else a
-              for a, n in zip(assets, classes, strict=True)]
+    assets = [dressed(color_rng, a) for a in assets]
 
     settings = PlacementSettings(min_gap=cfg.min_gap, edge_margin=cfg.edge_margin, max_attempts=cfg.max_placement_attempts)
     role_rng = make_rng(seed, "roles")

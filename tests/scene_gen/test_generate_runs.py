@@ -69,7 +69,8 @@ def test_reference_run_has_its_records(reference):
     assert card["objects"] == sum(m["objects"] for m in manifest)
     assert sum(card["class_histogram"]["objects"].values()) == card["objects"]
     assert card["points"] == sum(m["points"] for m in manifest)
-    assert "| class | objects | points |" in (reference / "README.md").read_text()
+    readme = (reference / "README.md").read_text()
+    assert "| class | objects | share | target share | points |" in readme and "| mesh source | objects | licences |" in readme
     assert (reference / "failures.jsonl").read_text() == ""
 
 
