@@ -142,3 +142,14 @@ def test_overfits_one_generated_scene_to_miou_095_in_under_two_minutes(tmp_path)
     mious = [m["val_miou"] for m in res.metrics]
     assert res.best_miou >= 0.95, mious
     assert elapsed < 120, (elapsed, mious)
+
+
+def test_objects_map_is_object_vs_background_with_unannotated_ignored():
+    from loaders.label_maps import get_label_map
+    from toolkit.taxonomy import tabletop_classes
+
+    lm = get_label_map(ROOT / "training" / "configs" / "objects_map.yaml")
+    assert lm.num_classes == 2 and lm.class_names == ("object", "background")
+    ids = [c.id for c in tabletop_classes()]
+    assert len(ids) == 52 and (lm.encode(np.array(ids)) == 0).all()
+    assert (lm.encode(np.arange(1, 41)) == 1).all() and lm.encode(np.array([0]))[0] == -1

@@ -230,7 +230,8 @@ def test_overfits_one_generated_scene_to_miou_090(tmp_path):
     assert res.best_miou >= 0.9, res.metrics[-1]
 
 
-@pytest.mark.parametrize("name", sorted(p.name for p in (ROOT / "training" / "configs").glob("*.yaml")))
+@pytest.mark.parametrize("name", sorted(p.name for p in (ROOT / "training" / "configs").glob("*.yaml")
+                                          if not p.name.endswith("_map.yaml")))  # *_map.yaml: label maps
 def test_shipped_configs_load_and_build_their_model(name):
     from training.config import with_num_classes
     from training.models import build_model
