@@ -18,7 +18,13 @@ import trimesh
 
 from scene_gen.assets.class_match import DISTRACTOR_NAME, ClassMatch
 from scene_gen.assets.collision import DecompositionCache, preset
-from scene_gen.assets.importing import SUPPORTED_SUFFIXES, ImportSettings, MeshRejected, import_mesh, load_mesh_file
+from scene_gen.assets.importing import (
+    SUPPORTED_SUFFIXES,
+    ImportSettings,
+    MeshRejected,
+    import_mesh,
+    load_mesh_file,
+)
 from scene_gen.assets.physics import class_physics, physical_properties_or_hull
 from scene_gen.assets.shipped import ObjectExtras, is_collision_piece, license_text
 from scene_gen.assets.sources import LIBRARY_FORMAT, LIBRARY_VERSION, UNKNOWN_LICENSE

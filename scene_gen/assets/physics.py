@@ -87,3 +87,20 @@ def physical_properties_or_hull(vertices: np.ndarray, faces: np.ndarray, density
     except ContractError:
         hull = trimesh.Trimesh(np.asarray(vertices, np.float64), np.asarray(faces), process=False).convex_hull
         return physical_properties(hull.vertices, hull.faces, density, friction), True
+
+
+def asset_physical_properties(asset, class_name: str) -> tuple[PhysicalProperties, bool]:
+    """Rigid-body properties of a MeshAsset: its own `mass` and `friction` where it carries them (a library
+    asset whose MJCF/URDF gave them), else the class density and friction; the mass distribution (centre
+    of mass, inertia shape) is that of the mesh (or its hull when open) at uniform density.
+    Returns (properties, whether the hull was used)."""
+    density, friction = class_physics(class_name)
+    if asset.friction is not None:
+        friction = asset.friction
+    props, from_hull = physical_properties_or_hull(asset.vertices, asset.faces, density, friction)
+    if asset.mass is not None and props.mass > 0:
+        k = asset.mass / props.mass  # inertia is linear in density
+        props = PhysicalProperties(mass=float(asset.mass), center_of_mass=props.center_of_mass,
+                                   inertia=tuple(tuple(x * k for x in row) for row in props.inertia),
+                                   friction=props.friction, density=props.density * k)
+    return props, from_hull

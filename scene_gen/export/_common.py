@@ -57,15 +57,14 @@ class RigidProperties:
 
 
 def rigid_properties(element: SceneElement) -> RigidProperties:
-    """Mass, COM and inertia from the mesh volume and the class density (`class_physics`).
+    """Mass, COM and inertia: the asset's own mass and friction if it has them, else the class density
+    (`asset_physical_properties`).
 
     A mesh that is not watertight gets the properties of its convex hull (an upper bound on the mass).
     """
-    from scene_gen.assets.physics import class_physics, physical_properties_or_hull
+    from scene_gen.assets.physics import asset_physical_properties
 
-    density, friction = class_physics(class_name(element.class_id))
-    v, f = element.asset.vertices, element.asset.faces
-    props, from_hull = physical_properties_or_hull(v, f, density, friction)
+    props, from_hull = asset_physical_properties(element.asset, class_name(element.class_id))
     return RigidProperties(mass=props.mass, com=np.asarray(props.center_of_mass, np.float64),
                            inertia=np.asarray(props.inertia, np.float64), density=props.density,
                            friction=props.friction, from_hull=from_hull)

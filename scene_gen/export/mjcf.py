@@ -94,7 +94,8 @@ def build_spec(scene: Scene, assets_dirname: str, cache=None, preset: str = "fas
             body.fullinertia = [inertia[0, 0], inertia[1, 1], inertia[2, 2], inertia[0, 1], inertia[0, 2], inertia[1, 2]]
 
         if is_object(element):
-            hulls = cache.decompose(element.asset.vertices, element.asset.faces, settings).hulls
+            hulls = ([(p.vertices, p.faces) for p in element.asset.collision] if element.asset.collision
+                     else cache.decompose(element.asset.vertices, element.asset.faces, settings).hulls)
         else:  # background parts (table top, legs, floor, chair parts) are convex: their hull is exact
             hulls = convex_hull_parts(element.asset.vertices, element.asset.faces)
         k = 0

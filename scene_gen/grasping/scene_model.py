@@ -23,7 +23,7 @@ import numpy as np
 import trimesh
 
 from scene_gen.assets.collision import DecompositionCache, convex_hull_parts, preset
-from scene_gen.assets.physics import class_physics, physical_properties_or_hull
+from scene_gen.assets.physics import asset_physical_properties, class_physics, physical_properties_or_hull
 from scene_gen.scenes.settle import SettleSettings, collision_hulls
 from toolkit.contracts import Scene, load
 from toolkit.errors import ConfigError, FormatError
@@ -140,8 +140,7 @@ def scene_world(scene: Scene, collision: str = "auto", cache: DecompositionCache
     objects, fallback, labels = [], [], {}
     for o in scene.objects:
         cls = class_name(o.class_id)
-        density, friction = class_physics(cls)
-        props, _ = physical_properties_or_hull(o.asset.vertices, o.asset.faces, density, friction)
+        props, _ = asset_physical_properties(o.asset, cls)
         hulls = _cached_hulls(o.asset, settings, cache, on_cache_miss)
         name = f"obj{o.instance_id}"
         if hulls is None:

@@ -16,7 +16,15 @@ from dataclasses import dataclass
 import numpy as np
 import trimesh
 
-from scene_gen.scenes.table import FLOOR_COLORS, TABLE_COLORS, WALL_COLORS, TableSpec, _box, _colored_asset, _part_elements
+from scene_gen.scenes.table import (
+    FLOOR_COLORS,
+    TABLE_COLORS,
+    WALL_COLORS,
+    TableSpec,
+    _box,
+    _colored_asset,
+    _part_elements,
+)
 from toolkit.contracts import SceneElement
 from toolkit.taxonomy import DESK_ID, FLOOR_ID, WALL_ID
 

@@ -20,7 +20,7 @@ import numpy as np
 import trimesh
 
 from scene_gen.assets.collision import DecompositionCache, convex_hull_parts, preset
-from scene_gen.assets.physics import class_physics, physical_properties_or_hull
+from scene_gen.assets.physics import asset_physical_properties
 from toolkit.contracts import MeshAsset, Scene
 from toolkit.taxonomy import FLOOR_ID, class_name
 
@@ -170,8 +170,7 @@ def build_spec(scene: Scene, settings: SettleSettings, cache: DecompositionCache
     names = []
     for obj in scene.objects:
         cls = class_name(obj.class_id)
-        density, friction = class_physics(cls)
-        props, _ = physical_properties_or_hull(obj.asset.vertices, obj.asset.faces, density, friction)
+        props, _ = asset_physical_properties(obj.asset, cls)
         T = obj.T_world_from_object
         name = f"obj{obj.instance_id}"
         body = world.add_body(name=name, pos=T[:3, 3], quat=_quat_wxyz(T[:3, :3]))
@@ -184,7 +183,7 @@ def build_spec(scene: Scene, settings: SettleSettings, cache: DecompositionCache
         for h, (verts, faces) in enumerate(collision_hulls(obj.asset, settings, cache)):
             mesh_name = f"{name}_hull{h}"
             spec.add_mesh(name=mesh_name, uservert=verts.reshape(-1).tolist(), userface=np.asarray(faces).reshape(-1).tolist())
-            body.add_geom(type=mujoco.mjtGeom.mjGEOM_MESH, meshname=mesh_name, friction=[friction, TORSIONAL, ROLLING],
+            body.add_geom(type=mujoco.mjtGeom.mjGEOM_MESH, meshname=mesh_name, friction=[props.friction, TORSIONAL, ROLLING],
                           solref=solref, mass=0, density=0, condim=6)
         names.append(name)
     return spec, names

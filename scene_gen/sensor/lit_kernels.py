@@ -27,7 +27,6 @@ import numpy as np
 
 from scene_gen.sensor.kernels import _JIT, texel_index
 
-
 UNTESTED = 2  # `visible` value of a (pixel, light) no shadow ray has decided yet
 
 

@@ -10,13 +10,13 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from library_fixtures import LICENSE, write_real_library
 
 from loaders.toscene import read_scene
 from scene_gen.assets.sources import LIBRARY_VERSION, open_sources
 from scene_gen.assets.user_library import import_library
 from scene_gen.dataset.config import resolve_generate_config
 from scene_gen.scenes.class_mix import class_weight_table, draw_objects
-from library_fixtures import LICENSE, write_real_library
 from toolkit.cli.main import main
 from toolkit.contracts import MeshAsset, load
 from toolkit.seeding import make_rng
@@ -168,3 +168,34 @@ def test_toscene_class_weights_follow_the_dataset_counts():
         got.update(name for _, name in draw_objects(make_rng(seed, "objects"), custom.scene.offers(), 4))
     assert set(got) == {"mug", "bowl"} and 2.5 < got["mug"] / got["bowl"] < 3.6
     assert tabletop_class("mug").name == "mug"
+
+
+def test_library_mass_friction_and_hulls_reach_physics_and_export(real_library, tmp_path):
+    """The MJCF's mass and friction and the shipped pieces are what MuJoCo simulates (settle) and what the
+    MJCF export writes, not the class density or a CoACD decomposition."""
+    import mujoco
+
+    from scene_gen.export.mjcf import export_mjcf
+    from scene_gen.scenes.settle import SettleSettings, build_spec
+
+    _, lib, truth, _ = real_library
+    cfg = resolve_generate_config("vanilla", None, (f"scene.sources={lib}", "scene.distractor_weight=0",
+                                                    "scene.num_objects=[2,2]"))
+    from scene_gen.scenes.compose import compose_scene
+
+    scene = compose_scene("id0", 0, cfg.scene).scene
+    by_name = {"mug": truth["025_mug"], "fruit": truth["011_banana"]}
+    spec, names = build_spec(scene, SettleSettings(collision="auto"))
+    model = spec.compile()
+    for obj, name in zip(scene.objects, names, strict=True):
+        body = model.body(name)
+        cls = "mug" if obj.class_id == tabletop_class("mug").id else "fruit"
+        assert body.mass[0] == pytest.approx(by_name[cls]["mass"])
+        geoms = [g for g in range(model.ngeom) if model.geom_bodyid[g] == body.id]
+        assert len(geoms) == 2  # the two shipped pieces, not CoACD's parts
+        assert model.geom_friction[geoms[0]][0] == pytest.approx(0.7)
+    path = export_mjcf(scene, tmp_path / "scene.xml")
+    exported = mujoco.MjModel.from_xml_path(str(path))
+    masses = sorted(float(exported.body_mass[b]) for b in range(exported.nbody) if exported.body_jntnum[b] == 1)
+    assert masses == pytest.approx(sorted(by_name["mug" if o.class_id == tabletop_class("mug").id else "fruit"]["mass"]
+                                          for o in scene.objects))

@@ -195,8 +195,8 @@ def _write_textured_obj(folder) -> None:
 
 
 def test_textured_obj_round_trip_import_render_export(tmp_path):
-    from pxr import Usd, UsdShade
     from PIL import Image
+    from pxr import Usd, UsdShade
 
     from scene_gen.assets.importing import ImportSettings, import_mesh
     from scene_gen.export.glb import export_glb
