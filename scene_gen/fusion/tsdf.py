@@ -160,8 +160,15 @@ class TsdfFuser:
         intrinsic = o3c.Tensor(open3d_intrinsic_matrix(view.camera.intrinsics.K), o3c.float64)
         extrinsic = o3c.Tensor(view.camera.T_camera_from_world @ self._T_world_from_fusion, o3c.float64)
         # blocks within the truncation band of the measured surface (Open3D's default allocates 8 voxels deep)
-        blocks = self._grid.compute_unique_block_coordinates(depth, intrinsic, extrinsic, 1.0, s.depth_max,
-                                                             s.trunc_voxels)
+        try:
+            blocks = self._grid.compute_unique_block_coordinates(depth, intrinsic, extrinsic, 1.0, s.depth_max,
+                                                                 s.trunc_voxels)
+        except RuntimeError as exc:
+            # a view whose few in-range pixels touch no block (Open3D samples the depth image sparsely):
+            # nothing to integrate, as for an empty view; anything else is a real error
+            if "No block is touched" in str(exc):
+                return False
+            raise
         self._grid.integrate(blocks, depth, color, intrinsic, extrinsic, 1.0, s.depth_max, s.trunc_voxels)
         self.num_integrated += 1
         if s.color_from_views:
