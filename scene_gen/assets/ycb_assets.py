@@ -3,8 +3,8 @@
 The STL files are untextured, so each object gets the dominant colour of the real object (a red
 cracker box, a yellow banana, a blue mug) from `YCB_COLORS`; objects not listed there take a grey
 of their class. Assets are made once per process (the import repairs and canonicalises the mesh).
-Collision geometry is left to physics (one convex hull for nearly convex objects, CoACD otherwise,
-cached on disk by content).
+Collision parts are shipped with the package (`scene_gen.assets.ycb_hulls`); without them physics derives
+its own (one convex hull for nearly convex objects, CoACD otherwise, cached on disk by content).
 """
 
 from __future__ import annotations
@@ -46,10 +46,20 @@ def ycb_color(object_name: str) -> tuple[int, int, int]:
 
 
 @functools.lru_cache(maxsize=128)
-def ycb_asset(object_name: str) -> MeshAsset:
-    """The YCB object `object_name` ("025_mug") as a canonical MeshAsset (metres, z up, on z = 0)."""
+def ycb_mesh_asset(object_name: str) -> MeshAsset:
+    """The YCB object's canonical mesh (metres, z up, on z = 0), its colour and licence; no collision parts."""
     asset, report = import_mesh(ycb_path(object_name), ycb_class_id(object_name), f"ycb/{object_name}",
                                 ImportSettings(units="m", up="z"))
     rgb = np.broadcast_to(np.asarray(ycb_color(object_name), np.uint8), asset.vertex_colors.shape)
     return replace(asset, vertex_colors=rgb, source=f"ycb:{object_name}", license=YCB_LICENSE, scale=report.scale)
 
+
+@functools.lru_cache(maxsize=128)
+def ycb_asset(object_name: str) -> MeshAsset:
+    """`ycb_mesh_asset` with the convex collision parts shipped for it (`scene_gen.assets.ycb_hulls`), so a
+    fresh machine never decomposes a YCB mesh."""
+    from scene_gen.assets.ycb_hulls import shipped_ycb_parts
+
+    asset = ycb_mesh_asset(object_name)
+    parts = shipped_ycb_parts(object_name, asset)
+    return replace(asset, collision=parts) if parts else asset
