@@ -85,7 +85,7 @@ def test_generate_config_checks():
     assert isinstance(cfg, GenerateConfig) and cfg.fusion.voxel_size == 0.005
     with pytest.raises(ConfigError, match="fusion.voxel_size = -0.004 is invalid"):
         resolve_generate_config("vanilla", None, ("fusion.voxel_size=-0.004",))
-    with pytest.raises(ConfigError, match="no procedural generator"):
+    with pytest.raises(ConfigError, match="umbrella not offered by the sources; they offer procedural: alarm"):
         resolve_generate_config("vanilla", None, ("scene.classes=[mug, umbrella]",))
     with pytest.raises(ConfigError, match="unknown preset 'nope'"):
         resolve_generate_config("nope")
