@@ -9,7 +9,6 @@ import numpy as np
 from scene_gen.fusion.tsdf import TsdfFuser, TsdfSettings
 from toolkit.contracts import Camera, CameraIntrinsics, RenderedView
 
-
 #: The measured view (scene id39 of `generate --seed 7 --num-scenes 300 sensor.width=424 sensor.height=240
 #: sensor.num_views=6`, view 1): (row, column, z-depth m) of its only valid pixels, and its pose.
 PIXELS = [(98, 420, 0.4804), (98, 421, 0.4804), (99, 421, 0.476), (99, 422, 0.4753), (99, 423, 0.4741),
@@ -28,9 +27,9 @@ def _pose(T) -> np.ndarray:
     return T
 
 
-def _view(depth: np.ndarray, T=np.eye(4)) -> RenderedView:
+def _view(depth: np.ndarray, T=None) -> RenderedView:
     h, w = depth.shape
-    cam = Camera("v", CameraIntrinsics(w, h, 223.4014, 223.4014, 211.5, 119.5), _pose(T))
+    cam = Camera("v", CameraIntrinsics(w, h, 223.4014, 223.4014, 211.5, 119.5), _pose(np.eye(4) if T is None else T))
     return RenderedView(cam, np.full((h, w, 3), 128, np.uint8), depth, np.zeros((h, w), np.int32),
                         np.zeros((h, w), np.int32), np.zeros((h, w, 3), np.float32))
 
