@@ -183,7 +183,27 @@ class DecompositionCache:
         return self._read(self.path_for(digest, settings), digest, settings)
 
     def decompose(self, vertices: np.ndarray, faces: np.ndarray, settings: DecompositionSettings) -> ConvexDecomposition:
-        """The cached decomposition, computing (once, across processes) and storing it on a miss."""
+        """The cached CoACD decomposition, computing (once, across processes) and storing it on a miss."""
+
+        def coacd(v: np.ndarray, f: np.ndarray):
+            try:
+                return run_coacd(v, f, settings), ""
+            except DecompositionFailed as exc:
+                # cached too, so a mesh that crashes CoACD is not retried by every scene that uses it
+                note = f"convex hull fallback: {exc}"
+                warnings.warn(f"{note} (mesh {mesh_digest(v, f)[:12]})", stacklevel=4)
+                return convex_hull_parts(v, f), note
+
+        return self._cached(vertices, faces, settings, coacd)
+
+    def cached(self, vertices: np.ndarray, faces: np.ndarray, settings, compute) -> ConvexDecomposition:
+        """Like `decompose`, for any decomposition `compute(vertices, faces) -> [(verts, faces), ...]`
+        whose `settings` (a dataclass with `digest()`, e.g. convex_split.SplitSettings) name its method."""
+        return self._cached(vertices, faces, settings, lambda v, f: (compute(v, f), ""))
+
+    def _cached(self, vertices: np.ndarray, faces: np.ndarray, settings, compute) -> ConvexDecomposition:
+        """The entry for (mesh, settings), or `compute(v, f) -> (hulls, note)` run under an exclusive lock
+        (so two processes compute it once) and stored atomically."""
         digest = mesh_digest(vertices, faces)
         path = self.path_for(digest, settings)
         hit = self._read(path, digest, settings)
@@ -195,34 +215,9 @@ class DecompositionCache:
             if hit is not None:
                 return hit
             t0 = time.perf_counter()
-            try:
-                hulls = run_coacd(vertices, faces, settings)
-                note = ""
-            except DecompositionFailed as exc:
-                # cached too, so a mesh that crashes CoACD is not retried by every scene that uses it
-                hulls, note = convex_hull_parts(vertices, faces), f"convex hull fallback: {exc}"
-                warnings.warn(f"{note} (mesh {digest[:12]})", stacklevel=2)
+            hulls, note = compute(vertices, faces)
             seconds = time.perf_counter() - t0
             self._write(path, hulls, digest, settings, note)
-        return ConvexDecomposition(tuple(hulls), digest, settings, seconds=seconds, from_cache=False)
-
-    def cached(self, vertices: np.ndarray, faces: np.ndarray, settings, compute) -> ConvexDecomposition:
-        """Like `decompose`, for any decomposition `compute(vertices, faces) -> [(verts, faces), ...]`
-        whose `settings` (a dataclass with `digest()`, e.g. convex_split.SplitSettings) name its method."""
-        digest = mesh_digest(vertices, faces)
-        path = self.path_for(digest, settings)
-        hit = self._read(path, digest, settings)
-        if hit is not None:
-            return hit
-        path.parent.mkdir(parents=True, exist_ok=True)
-        with _exclusive_lock(path.with_name(path.name + ".lock")):
-            hit = self._read(path, digest, settings)
-            if hit is not None:
-                return hit
-            t0 = time.perf_counter()
-            hulls = compute(vertices, faces)
-            seconds = time.perf_counter() - t0
-            self._write(path, hulls, digest, settings)
         return ConvexDecomposition(tuple(hulls), digest, settings, seconds=seconds, from_cache=False)
 
     def _write(self, path: Path, hulls, digest: str, settings: DecompositionSettings, note: str = "") -> None:
