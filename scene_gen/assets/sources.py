@@ -128,9 +128,6 @@ class YcbSource(AssetSource):
     def classes(self) -> tuple[str, ...]:
         return tuple(sorted(self._by_class))
 
-    def objects(self, class_name: str) -> tuple[str, ...]:
-        return tuple(self._by_class.get(class_name, ()))
-
     def draw(self, class_name: str, rng: np.random.Generator) -> MeshAsset:
         from scene_gen.assets.ycb_assets import ycb_asset
 

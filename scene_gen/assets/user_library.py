@@ -35,7 +35,7 @@ import yaml
 from scene_gen.assets.class_match import DISTRACTOR_NAME, ClassMatch, match_class
 from scene_gen.assets.importing import SUPPORTED_SUFFIXES, ImportSettings, MeshRejected
 from scene_gen.assets.library_writer import LibraryWriter
-from scene_gen.assets.shipped import is_collision_piece
+from scene_gen.assets.shipped import is_collision_piece, physics_files
 from toolkit.errors import ConfigError, ToolkitError
 from toolkit.taxonomy import normalise_name, tabletop_class
 
@@ -215,6 +215,11 @@ def _settings_for(layout: str, base: ImportSettings) -> ImportSettings:
     return base
 
 
+def named_collision_files(folders: set[Path]) -> set[Path]:
+    """Resolved paths of every mesh an MJCF/URDF in `folders` names as collision geometry."""
+    return {f.resolve() for folder in folders for phys in physics_files(folder) for f in phys.collision_files}
+
+
 _NAME_RANK = ("textured", "model", "visual", "mesh", "nontextured")
 _FORMAT_RANK = (".obj", ".glb", ".gltf", ".ply", ".off", ".stl")
 
@@ -276,6 +281,8 @@ def import_library(
     writer = LibraryWriter(out, src, resolved_layout, collision)
     summary = LibrarySummary()
     if manifest is None and resolved_layout == "folders":
+        named = named_collision_files({c.path.parent for c in candidates})
+        candidates = [c for c in candidates if c.path.resolve() not in named]  # an MJCF/URDF says: collision
         candidates, dropped = one_mesh_per_object(candidates)
         for c, kept in dropped:
             summary.skip(writer.rel(c.path), "another visual mesh of the same object",

@@ -199,3 +199,32 @@ def test_library_mass_friction_and_hulls_reach_physics_and_export(real_library, 
     masses = sorted(float(exported.body_mass[b]) for b in range(exported.nbody) if exported.body_jntnum[b] == 1)
     assert masses == pytest.approx(sorted(by_name["mug" if o.class_id == tabletop_class("mug").id else "fruit"]["mass"]
                                           for o in scene.objects))
+
+
+def test_a_urdf_names_the_collision_pieces_and_the_mass(tmp_path):
+    """Pieces without a collision-like name, in a subfolder: the URDF beside the mesh says which files are
+    its collision geometry and what the object weighs."""
+    import trimesh
+
+    src = tmp_path / "src" / "mug_scan"
+    src.mkdir(parents=True)
+    body = trimesh.creation.cylinder(0.04, 0.1, sections=24)
+    body.export(src / "visual.obj")
+    (src / "pieces").mkdir()
+    lo, hi = body.bounds
+    for i, (a, b) in enumerate(((lo, [hi[0], 0.0, hi[2]]), ([lo[0], 0.0, lo[2]], hi))):
+        trimesh.creation.box(bounds=[a, b]).export(src / "pieces" / f"hull_{i}.stl")
+    (src / "mug.urdf").write_text(
+        '<robot name="mug"><link name="base"><inertial><mass value="0.25"/></inertial>'
+        '<visual><geometry><mesh filename="visual.obj"/></geometry></visual>'
+        '<collision><geometry><mesh filename="pieces/hull_0.stl"/></geometry></collision>'
+        '<collision><geometry><mesh filename="pieces/hull_1.stl"/></geometry></collision></link></robot>')
+    summary = import_library(src.parent, tmp_path / "lib", layout="folders", collision=None, progress=False,
+                             name_map=None)
+    manifest = json.loads((tmp_path / "lib" / "manifest.json").read_text())
+    assert [r["source"] for r in manifest["assets"]] == ["mug_scan/visual.obj"]  # the pieces are no objects
+    rec = manifest["assets"][0]
+    assert rec["mass"] == pytest.approx(0.25) and rec["mass_from"] == "mug.urdf"
+    assert rec["collision"] == "shipped" and sorted(rec["collision_pieces"]) == ["mug_scan/pieces/hull_0.stl",
+                                                                               "mug_scan/pieces/hull_1.stl"]
+    assert summary.by_class == Counter({"otherprop": 1})  # "mug_scan": head word "scan" names no class
