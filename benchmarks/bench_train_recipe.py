@@ -47,17 +47,19 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--scenes-per-chunk", type=int, default=50)
     ap.add_argument("--test-scenes", type=int, default=30)
     ap.add_argument("--epochs", type=int, default=15)
+    ap.add_argument("--label-map", default=None, help="train with this label map instead of the recipe's")
+    ap.add_argument("generate_overrides", nargs="*", help="extra `tabletop generate` settings, e.g. scene.room=true")
     a = ap.parse_args(argv)
     out = a.out.resolve()
     data = out / "data"
     for c in range(a.chunks):
         seed = 101 + c
         tabletop("generate", "--out", str(data / f"c{seed}"), "--preset", "vanilla", "--num-scenes",
-                 str(a.scenes_per_chunk), "--seed", str(seed), "--quiet", *SCAN)
+                 str(a.scenes_per_chunk), "--seed", str(seed), "--quiet", *SCAN, *a.generate_overrides)
         for split in ("train", "val"):
             link(sorted((data / f"c{seed}" / "TO-vanilla" / split).glob("*.npz")), data / split, f"c{seed}_")
     tabletop("generate", "--out", str(data / "test_src"), "--preset", "vanilla", "--num-scenes",
-             str(a.test_scenes), "--seed", "1000", "--quiet", *SCAN)
+             str(a.test_scenes), "--seed", "1000", "--quiet", *SCAN, *a.generate_overrides)
     tests = sorted((data / "test_src").glob("TO-vanilla/*/*.npz"), key=lambda p: int(p.stem.removeprefix("id")))
     link(tests[: a.test_scenes], data / "test", "")
     val = data / "val" if any((data / "val").glob("*.npz")) else data / "train"
@@ -65,6 +67,7 @@ def main(argv: list[str] | None = None) -> int:
     run = out / "run"
     tabletop("train", "--config", "training/configs/cpu_vanilla.yaml", f"data.train=[{data / 'train'}]",
              f"data.val=[{val}]", f"train.epochs={a.epochs}", f"optim.milestones={milestones}", "--out", str(run),
+             *([f"data.label_map={a.label_map}"] if a.label_map else []),
              *(["--resume"] if (run / "checkpoints" / "last.pt").is_file() else []))
     ckpt = run / "checkpoints" / ("best.pt" if (run / "checkpoints" / "best.pt").is_file() else "last.pt")
     tabletop("segment", "--model", str(ckpt), str(data / "test"), "--out", str(out / "test_pred"), "--device", "cpu")

@@ -51,6 +51,7 @@ from scene_gen.export.glb import export_glb
 from scene_gen.fusion.crop import crop_to_table
 from scene_gen.fusion.density import resample_density
 from scene_gen.fusion.labelling import label_exact, label_from_masks
+from scene_gen.fusion.prethin import thin_far_background
 from scene_gen.fusion.quality import cloud_quality
 from scene_gen.fusion.tsdf import TsdfFuser, TsdfSettings
 from scene_gen.scenes.build import SceneFailed, build_scene
@@ -168,6 +169,10 @@ def make_scene(job: SceneJob, cfg: GenerateConfig) -> SceneResult:
                                          f"{views_with_depth} of {len(cameras)}"])
 
     t3 = time.perf_counter()
+    if cfg.labels.method == "exact" and not cfg.output.quality_report:
+        # identical output, fewer closest-surface queries (scene_gen.fusion.prethin)
+        points = thin_far_background(points, scene, cfg.labels.max_distance, cfg.density.background_voxel,
+                                     cfg.density.crop_margin)
     cloud = label_points(scene, points, measured, cfg, renderer.geometry)
     quality = None
     if cfg.output.quality_report:

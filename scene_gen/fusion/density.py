@@ -49,6 +49,15 @@ def voxel_representatives(xyz: np.ndarray, voxel: float) -> np.ndarray:
     p = xyz.astype(np.float64) / voxel
     cells = np.floor(p).astype(np.int64)
     off = np.sum((p - cells - 0.5) ** 2, axis=1)
+    cells -= cells.min(axis=0)
+    span = cells.max(axis=0) + 1
+    if float(span[0]) * float(span[1]) * float(span[2]) < 2.0**62:  # one int64 key, ordered like (c0, c1, c2)
+        key = (cells[:, 0] * span[1] + cells[:, 1]) * span[2] + cells[:, 2]
+        order = np.lexsort((off, key))
+        k = key[order]
+        first = np.ones(len(order), bool)
+        first[1:] = k[1:] != k[:-1]
+        return np.sort(order[first])
     order = np.lexsort((off, cells[:, 2], cells[:, 1], cells[:, 0]))
     c = cells[order]
     first = np.ones(len(order), bool)

@@ -51,7 +51,23 @@ def stable_rest_poses(asset: MeshAsset) -> tuple[np.ndarray, np.ndarray]:
     return np.asarray(out).reshape(-1, 4, 4), np.asarray(probs, np.float64)
 
 
+_BVH_CACHE: dict[tuple[str, int, int, int], object] = {}
+_BVH_CACHE_SIZE = 256
+
+
 def _bvh(asset: MeshAsset):
+    """The asset's FCL BVH in its own frame, memoised within the process (building one for a 30k-triangle
+    scanned mesh takes tens of milliseconds, and the same pool meshes recur in every scene)."""
+    key = (asset.name, len(asset.vertices), len(asset.faces), hash(asset.vertices.tobytes() + asset.faces.tobytes()))
+    model = _BVH_CACHE.get(key)
+    if model is None:
+        if len(_BVH_CACHE) >= _BVH_CACHE_SIZE:
+            _BVH_CACHE.pop(next(iter(_BVH_CACHE)))
+        model = _BVH_CACHE[key] = _build_bvh(asset)
+    return model
+
+
+def _build_bvh(asset: MeshAsset):
     import fcl
 
     model = fcl.BVHModel()
