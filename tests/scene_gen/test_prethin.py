@@ -6,12 +6,12 @@ import numpy as np
 import pytest
 
 from scene_gen.dataset.config import resolve_generate_config
+from scene_gen.dataset.runner import tsdf_settings_of
 from scene_gen.fusion.crop import crop_to_table
 from scene_gen.fusion.density import DensityConfig, resample_density
 from scene_gen.fusion.labelling import label_exact
 from scene_gen.fusion.prethin import far_cells, thin_far_background
 from scene_gen.fusion.tsdf import TsdfFuser
-from scene_gen.dataset.runner import tsdf_settings_of
 from scene_gen.scenes.compose import compose_scene
 from scene_gen.sensor.renderer import make_renderer
 from scene_gen.sensor.scan import scan_scene
