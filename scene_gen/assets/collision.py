@@ -25,6 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
+from scene_gen.assets.memo import ContentMemo, mesh_key, read_only
 from toolkit.errors import ConfigError, FormatError, ToolkitError
 from toolkit.io import npz_bytes, write_npz_atomic
 
@@ -140,12 +141,21 @@ def run_coacd(vertices: np.ndarray, faces: np.ndarray, settings: DecompositionSe
     return hulls
 
 
-def convex_hull_parts(vertices: np.ndarray, faces: np.ndarray) -> list[tuple[np.ndarray, np.ndarray]]:
-    """The mesh's single convex hull, as a one-part decomposition."""
-    import trimesh
+_HULLS = ContentMemo(1024)
 
-    hull = trimesh.Trimesh(np.asarray(vertices, np.float64), np.asarray(faces), process=False).convex_hull
-    return [(np.asarray(hull.vertices, np.float64), np.asarray(hull.faces, np.int32))]
+
+def convex_hull_parts(vertices: np.ndarray, faces: np.ndarray) -> list[tuple[np.ndarray, np.ndarray]]:
+    """The mesh's single convex hull, as a one-part decomposition (read-only arrays, memoised by content)."""
+
+    def compute() -> tuple[np.ndarray, np.ndarray]:
+        import trimesh
+
+        hull = trimesh.Trimesh(np.asarray(vertices, np.float64), np.asarray(faces), process=False).convex_hull
+        v, f = np.array(hull.vertices, np.float64), np.array(hull.faces, np.int32)
+        read_only(v, f)
+        return v, f
+
+    return [_HULLS.get(mesh_key(vertices, faces), compute)]
 
 
 def run_coacd_in_process(vertices: np.ndarray, faces: np.ndarray, settings: DecompositionSettings) -> list[tuple[np.ndarray, np.ndarray]]:

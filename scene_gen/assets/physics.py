@@ -13,6 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 import trimesh
 
+from scene_gen.assets.memo import ContentMemo, mesh_key
 from toolkit.errors import ContractError
 
 # (effective density kg/m^3, sliding friction coefficient) per class name
@@ -78,10 +79,19 @@ def physical_properties(vertices: np.ndarray, faces: np.ndarray, density: float,
     )
 
 
+_PROPERTIES = ContentMemo(1024)
+
+
 def physical_properties_or_hull(vertices: np.ndarray, faces: np.ndarray, density: float,
                                 friction: float) -> tuple[PhysicalProperties, bool]:
     """`physical_properties`, or those of the convex hull when the mesh encloses no volume (an open
-    mesh). Returns (properties, whether the hull was used)."""
+    mesh). Returns (properties, whether the hull was used); memoised by mesh content within the process."""
+    key = (mesh_key(vertices, faces), float(density), float(friction))
+    return _PROPERTIES.get(key, lambda: _physical_properties_or_hull(vertices, faces, density, friction))
+
+
+def _physical_properties_or_hull(vertices: np.ndarray, faces: np.ndarray, density: float,
+                                 friction: float) -> tuple[PhysicalProperties, bool]:
     try:
         return physical_properties(vertices, faces, density, friction), False
     except ContractError:

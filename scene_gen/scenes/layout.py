@@ -10,9 +10,11 @@ minus `edge_margin`.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
+from scene_gen.assets.memo import ContentMemo, mesh_key
 from toolkit.contracts import MeshAsset, SceneElement
 
 
@@ -51,20 +53,13 @@ def stable_rest_poses(asset: MeshAsset) -> tuple[np.ndarray, np.ndarray]:
     return np.asarray(out).reshape(-1, 4, 4), np.asarray(probs, np.float64)
 
 
-_BVH_CACHE: dict[tuple[str, int, int, int], object] = {}
-_BVH_CACHE_SIZE = 256
+_BVHS = ContentMemo(256)
 
 
 def _bvh(asset: MeshAsset):
-    """The asset's FCL BVH in its own frame, memoised within the process (building one for a 30k-triangle
-    scanned mesh takes tens of milliseconds, and the same pool meshes recur in every scene)."""
-    key = (asset.name, len(asset.vertices), len(asset.faces), hash(asset.vertices.tobytes() + asset.faces.tobytes()))
-    model = _BVH_CACHE.get(key)
-    if model is None:
-        if len(_BVH_CACHE) >= _BVH_CACHE_SIZE:
-            _BVH_CACHE.pop(next(iter(_BVH_CACHE)))
-        model = _BVH_CACHE[key] = _build_bvh(asset)
-    return model
+    """The asset's FCL BVH in its own frame, memoised by mesh content within the process (building one for
+    a 30k-triangle scanned mesh takes tens of milliseconds, and the same pool meshes recur in every scene)."""
+    return _BVHS.get(mesh_key(asset.vertices, asset.faces), lambda: _build_bvh(asset))
 
 
 def _build_bvh(asset: MeshAsset):
@@ -100,7 +95,7 @@ def place_objects(
 
     A candidate whose xy bounding box, grown by `min_gap`, overlaps no placed object's box is
     accepted at once (its meshes are then at least `min_gap` apart). Otherwise an exact FCL
-    distance query against the placed meshes decides. Each asset's BVH is built once.
+    distance query against the placed meshes decides. Each mesh's BVH is built once per process.
     """
     import fcl
 
@@ -110,9 +105,8 @@ def place_objects(
     skipped: list[str] = []
     half = np.asarray(top_size) / 2.0 - settings.edge_margin
     radius = top_size[0] / 2.0 - settings.edge_margin
-    bvhs: dict[int, object] = {}
     for k, asset in enumerate(assets):
-        bvh = bvhs.setdefault(id(asset), _bvh(asset))
+        bvh = _bvh(asset)
         query = fcl.CollisionObject(bvh, fcl.Transform())
         rest = np.eye(4) if rest_poses is None else rest_poses[k]
         xy = (asset.vertices @ rest[:3, :3].T + rest[:3, 3])[:, :2]
@@ -158,15 +152,44 @@ def place_objects(
     return placed, skipped
 
 
-_REST_POSE_CACHE: dict[tuple[str, int, int], tuple[np.ndarray, np.ndarray]] = {}
+_REST_POSES = ContentMemo(512)
+REST_POSE_CACHE_FORMAT = 1
+
+
+def rest_pose_cache_dir() -> Path:
+    """Where resting poses are kept between runs: beside the CoACD cache (`TABLETOP_CACHE`)."""
+    from scene_gen.assets.collision import default_cache_dir
+
+    return default_cache_dir().parent / "rest_poses"
 
 
 def cached_stable_rest_poses(asset: MeshAsset) -> tuple[np.ndarray, np.ndarray]:
-    """`stable_rest_poses`, memoised per asset (name, vertex count, content hash) within the process."""
-    key = (asset.name, len(asset.vertices), hash(asset.vertices.tobytes()))
-    if key not in _REST_POSE_CACHE:
-        _REST_POSE_CACHE[key] = stable_rest_poses(asset)
-    return _REST_POSE_CACHE[key]
+    """`stable_rest_poses`, memoised by mesh content within the process and kept on disk between runs
+    (`rest_pose_cache_dir()`, one small .npz per mesh digest; an unreadable entry is computed again).
+    Finding a scanned mesh's resting poses takes a quarter of a second; a fresh machine pays it once."""
+    return _REST_POSES.get(mesh_key(asset.vertices, asset.faces), lambda: _disk_rest_poses(asset))
+
+
+def _disk_rest_poses(asset: MeshAsset) -> tuple[np.ndarray, np.ndarray]:
+    from scene_gen.assets.collision import mesh_digest
+    from toolkit.errors import ToolkitError
+    from toolkit.io import write_npz_atomic
+
+    path = rest_pose_cache_dir() / f"{mesh_digest(asset.vertices, asset.faces)}.v{REST_POSE_CACHE_FORMAT}.npz"
+    try:
+        with np.load(path) as z:
+            poses, probs = np.array(z["poses"], np.float64), np.array(z["probs"], np.float64)
+        if poses.ndim == 3 and poses.shape[1:] == (4, 4) and probs.shape == (len(poses),):
+            return poses, probs
+    except (OSError, KeyError, ValueError, EOFError):
+        pass  # absent or damaged: compute it again
+    poses, probs = stable_rest_poses(asset)
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        write_npz_atomic(path, {"poses": poses, "probs": probs})
+    except (OSError, ToolkitError):
+        pass  # a read-only cache folder only costs the time
+    return poses, probs
 
 
 def place_on_hosts(
