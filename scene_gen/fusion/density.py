@@ -19,6 +19,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Literal
 
+import numba
 import numpy as np
 from scipy.spatial import cKDTree
 
@@ -53,16 +54,34 @@ def voxel_representatives(xyz: np.ndarray, voxel: float) -> np.ndarray:
     span = cells.max(axis=0) + 1
     if float(span[0]) * float(span[1]) * float(span[2]) < 2.0**62:  # one int64 key, ordered like (c0, c1, c2)
         key = (cells[:, 0] * span[1] + cells[:, 1]) * span[2] + cells[:, 2]
-        order = np.lexsort((off, key))
-        k = key[order]
-        first = np.ones(len(order), bool)
-        first[1:] = k[1:] != k[:-1]
-        return np.sort(order[first])
+        order = np.argsort(key, kind="stable")  # within a cell: input order
+        return np.sort(_nearest_per_run(key[order], off[order], order))
     order = np.lexsort((off, cells[:, 2], cells[:, 1], cells[:, 0]))
     c = cells[order]
     first = np.ones(len(order), bool)
     first[1:] = np.any(c[1:] != c[:-1], axis=1)
     return np.sort(order[first])
+
+
+@numba.njit(cache=True, nogil=True)
+def _nearest_per_run(key: np.ndarray, off: np.ndarray, order: np.ndarray) -> np.ndarray:
+    """order[j] of the smallest off in each run of equal (sorted) key, the first such j on ties: the row
+    that np.lexsort((off, key)) would put first in the run."""
+    n = key.shape[0]
+    out = np.empty(n, np.int64)
+    m = 0
+    j = 0
+    while j < n:
+        best = j
+        k = j + 1
+        while k < n and key[k] == key[j]:
+            if off[k] < off[best]:
+                best = k
+            k += 1
+        out[m] = order[best]
+        m += 1
+        j = k
+    return out[:m]
 
 
 def farthest_points(xyz: np.ndarray, count: int) -> np.ndarray:

@@ -38,13 +38,19 @@ def object_boxes(scene: Scene) -> np.ndarray:
 def far_cells(xyz: np.ndarray, voxel: float, boxes: np.ndarray, grow: float) -> np.ndarray:
     """(N,) bool: point i's cell of size `voxel` (cells floor(xyz / voxel), as `voxel_representatives`)
     lies wholly outside every box of `boxes` (K, 2, 3) grown by `grow` metres."""
+    far = np.ones(len(xyz), bool)
+    if len(boxes) == 0 or len(xyz) == 0:
+        return far
     cells = np.floor(xyz.astype(np.float64) / voxel)
     lo, hi = cells * voxel, (cells + 1.0) * voxel
-    far = np.ones(len(xyz), bool)
-    for box_lo, box_hi in boxes:
-        a, b = box_lo - grow, box_hi + grow
-        # a 1e-9 m guard band: a cell touching a grown box counts as near
-        far &= ~np.all((hi >= a - 1e-9) & (lo <= b + 1e-9), axis=1)
+    a, b = boxes[:, 0] - grow - 1e-9, boxes[:, 1] + grow + 1e-9  # a 1e-9 m guard: touching counts as near
+    # only cells that meet the union of the grown boxes can meet one of them
+    near_union = np.flatnonzero(np.all((hi >= a.min(axis=0)) & (lo <= b.max(axis=0)), axis=1))
+    lo, hi = lo[near_union], hi[near_union]
+    hit = np.zeros(len(near_union), bool)
+    for box_lo, box_hi in zip(a, b, strict=True):
+        hit |= np.all((hi >= box_lo) & (lo <= box_hi), axis=1)
+    far[near_union[hit]] = False
     return far
 
 

@@ -8,7 +8,7 @@ import pytest
 from scene_gen.dataset.config import resolve_generate_config
 from scene_gen.dataset.runner import tsdf_settings_of
 from scene_gen.fusion.crop import crop_to_table
-from scene_gen.fusion.density import DensityConfig, resample_density
+from scene_gen.fusion.density import DensityConfig, resample_density, voxel_representatives
 from scene_gen.fusion.labelling import label_exact
 from scene_gen.fusion.prethin import far_cells, thin_far_background
 from scene_gen.fusion.tsdf import TsdfFuser
@@ -59,3 +59,24 @@ def test_no_background_voxel_means_nothing_is_thinned():
     cfg, scene, _, points = _fused(("scene.room=false",), 2)
     same = thin_far_background(points, scene, 0.01, 0.0, DensityConfig().crop_margin)
     assert same is points
+
+
+def _representatives_by_lexsort(xyz: np.ndarray, voxel: float) -> np.ndarray:
+    """The definition: per cell the point nearest its centre, ties to the earlier point."""
+    p = xyz.astype(np.float64) / voxel
+    cells = np.floor(p).astype(np.int64)
+    off = np.sum((p - cells - 0.5) ** 2, axis=1)
+    order = np.lexsort((off, cells[:, 2], cells[:, 1], cells[:, 0]))
+    c = cells[order]
+    first = np.ones(len(order), bool)
+    first[1:] = np.any(c[1:] != c[:-1], axis=1)
+    return np.sort(order[first])
+
+
+@pytest.mark.parametrize("n", [1, 7, 5000])
+def test_voxel_representatives_match_their_definition_ties_included(n):
+    rng = np.random.default_rng(n)
+    xyz = (rng.random((n, 3)) * [2, 2, 1.5] - [1, 1, 0]).astype(np.float32)
+    xyz[: n // 2] = np.round(xyz[: n // 2] * 250) / 250  # on the grid: many equal offsets
+    xyz = np.concatenate([xyz, xyz[: n // 3]])  # exact duplicates: the earlier copy wins
+    np.testing.assert_array_equal(voxel_representatives(xyz, 0.008), _representatives_by_lexsort(xyz, 0.008))
