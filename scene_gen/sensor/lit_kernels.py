@@ -50,11 +50,11 @@ def _coarse_agree(gid, visible, i, v, u, w, h, j):
     return first
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(**_JIT)
 def shadow_rays(gid: np.ndarray, t_hit: np.ndarray, normal: np.ndarray, origin: np.ndarray, R: np.ndarray,
                 x: np.ndarray, y: np.ndarray, miss: int, light_pos: np.ndarray, casts: np.ndarray,
-                rays: np.ndarray, ray_pixel: np.ndarray, ray_light: np.ndarray, visible: np.ndarray,
-                coarse: bool) -> int:
+                row_count: np.ndarray, rays: np.ndarray, ray_pixel: np.ndarray, ray_light: np.ndarray,
+                visible: np.ndarray, coarse: bool) -> int:
     """Fill the first K rows of rays (>= N * L, 6) float32, ray_pixel and ray_light (int32); return K.
 
     A ray is made for pixel i and light j when the pixel hit something, light j casts shadows
@@ -63,47 +63,73 @@ def shadow_rays(gid: np.ndarray, t_hit: np.ndarray, normal: np.ndarray, origin: 
     that a pixel whose four surrounding grid samples hit its geometry and agree for a light takes
     their verdict into visible (N, L) uint8 without a ray (a shadow edge or a thin occluder between
     grid samples is traced; an occluder narrower than two pixels that none of them sees is missed).
+
+    Rows are filled in parallel, each into its own block of the outputs (row v's block starts at
+    v * W * L, so the outputs hold N * L rows), then moved to the front in row order, so the rays
+    come out in pixel order whatever the thread count. row_count: (H,) int64 scratch.
     """
     h, w = y.shape[0], x.shape[0]
     n_lights = light_pos.shape[0]
+    for v in numba.prange(h):
+        row_count[v] = _shadow_row(v, gid, t_hit, normal, origin, R, x, y, miss, light_pos, casts,
+                                   rays, ray_pixel, ray_light, visible, coarse, v * w * n_lights)
     k = 0
-    for v in range(h):
-        yv = y[v]
-        for u in range(w):
-            i = v * w + u
-            if gid[i] >= miss:
-                continue
-            on_grid = v % 2 == 0 and u % 2 == 0
-            if coarse != on_grid:
-                continue
-            xu = x[u]
-            d0 = xu * R[0, 0] + yv * R[0, 1] + R[0, 2]
-            d1 = xu * R[1, 0] + yv * R[1, 1] + R[1, 2]
-            d2 = xu * R[2, 0] + yv * R[2, 1] + R[2, 2]
-            t = t_hit[i]
-            p0, p1, p2 = origin[0] + t * d0, origin[1] + t * d1, origin[2] + t * d2
-            n0, n1, n2 = normal[i, 0], normal[i, 1], normal[i, 2]
-            if n0 * d0 + n1 * d1 + n2 * d2 > 0:
-                n0, n1, n2 = -n0, -n1, -n2
-            eps = np.float32(1e-4) * (np.float32(1.0) + t)
-            o0, o1, o2 = p0 + eps * n0, p1 + eps * n1, p2 + eps * n2
-            for j in range(n_lights):
-                if not casts[j]:
-                    continue
-                l0, l1, l2 = light_pos[j, 0] - o0, light_pos[j, 1] - o1, light_pos[j, 2] - o2
-                if n0 * l0 + n1 * l1 + n2 * l2 <= 0:
-                    continue
-                if not coarse:
-                    verdict = _coarse_agree(gid, visible, i, v, u, w, h, j)
-                    if verdict >= 0:
-                        visible[i, j] = verdict
-                        continue
-                rays[k, 0], rays[k, 1], rays[k, 2] = o0, o1, o2
-                rays[k, 3], rays[k, 4], rays[k, 5] = l0, l1, l2
-                ray_pixel[k] = i
-                ray_light[k] = j
-                k += 1
+    for v in range(h):  # serial: a row's block only ever moves towards the front, over rows already moved
+        src = v * w * n_lights
+        if src != k:
+            for r in range(row_count[v]):
+                for c in range(6):
+                    rays[k + r, c] = rays[src + r, c]
+                ray_pixel[k + r] = ray_pixel[src + r]
+                ray_light[k + r] = ray_light[src + r]
+        k += row_count[v]
     return k
+
+
+@numba.njit(cache=True, nogil=True)
+def _shadow_row(v, gid, t_hit, normal, origin, R, x, y, miss, light_pos, casts, rays, ray_pixel, ray_light,
+                visible, coarse, k0) -> int:
+    """The rays of row v (see `shadow_rays`) written from row k0 of rays on; returns how many."""
+    w = x.shape[0]
+    h = y.shape[0]
+    n_lights = light_pos.shape[0]
+    k = k0
+    yv = y[v]
+    for u in range(w):
+        i = v * w + u
+        if gid[i] >= miss:
+            continue
+        on_grid = v % 2 == 0 and u % 2 == 0
+        if coarse != on_grid:
+            continue
+        xu = x[u]
+        d0 = xu * R[0, 0] + yv * R[0, 1] + R[0, 2]
+        d1 = xu * R[1, 0] + yv * R[1, 1] + R[1, 2]
+        d2 = xu * R[2, 0] + yv * R[2, 1] + R[2, 2]
+        t = t_hit[i]
+        p0, p1, p2 = origin[0] + t * d0, origin[1] + t * d1, origin[2] + t * d2
+        n0, n1, n2 = normal[i, 0], normal[i, 1], normal[i, 2]
+        if n0 * d0 + n1 * d1 + n2 * d2 > 0:
+            n0, n1, n2 = -n0, -n1, -n2
+        eps = np.float32(1e-4) * (np.float32(1.0) + t)
+        o0, o1, o2 = p0 + eps * n0, p1 + eps * n1, p2 + eps * n2
+        for j in range(n_lights):
+            if not casts[j]:
+                continue
+            l0, l1, l2 = light_pos[j, 0] - o0, light_pos[j, 1] - o1, light_pos[j, 2] - o2
+            if n0 * l0 + n1 * l1 + n2 * l2 <= 0:
+                continue
+            if not coarse:
+                verdict = _coarse_agree(gid, visible, i, v, u, w, h, j)
+                if verdict >= 0:
+                    visible[i, j] = verdict
+                    continue
+            rays[k, 0], rays[k, 1], rays[k, 2] = o0, o1, o2
+            rays[k, 3], rays[k, 4], rays[k, 5] = l0, l1, l2
+            ray_pixel[k] = i
+            ray_light[k] = j
+            k += 1
+    return k - k0
 
 
 @numba.njit(cache=True, nogil=True)

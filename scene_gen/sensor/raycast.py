@@ -128,12 +128,13 @@ class RaycastRenderer:
         if not self._casts.any():
             return visible
         if n not in self._shadow_buf:
-            cap = n * int(self._casts.sum())
+            cap = n * n_lights  # row v's scratch block starts at v * W * L
             self._shadow_buf[n] = (np.empty((cap, 6), np.float32), np.empty(cap, np.int32), np.empty(cap, np.int32))
         rays, ray_pixel, ray_light = self._shadow_buf[n]
+        row_count = np.empty(len(y), np.int64)
         for coarse in (True, False):
             k = lit_kernels.shadow_rays(gid, t_hit, normals, origin, R, x, y, self._miss, self._light_pos, self._casts,
-                                        rays, ray_pixel, ray_light, visible, coarse)
+                                        row_count, rays, ray_pixel, ray_light, visible, coarse)
             if k:
                 occluded = self._rs.test_occlusions(self._o3d.core.Tensor.from_numpy(rays[:k]), tnear=0.0, tfar=1.0).numpy()
                 lit_kernels.mark_shadowed(occluded, ray_pixel[:k], ray_light[:k], visible)
