@@ -219,6 +219,11 @@ class DecompositionCache:
         hit = self._read(path, digest, settings)
         if hit is not None:
             return hit
+        from scene_gen.assets.pool_cache import shipped_split
+
+        shipped = shipped_split(digest, settings.digest())  # the default pool's, shipped with the package
+        if shipped is not None:
+            return ConvexDecomposition(tuple(shipped), digest, settings, from_cache=True)
         path.parent.mkdir(parents=True, exist_ok=True)
         with _exclusive_lock(path.with_name(path.name + ".lock")):
             hit = self._read(path, digest, settings)  # another process may have finished meanwhile

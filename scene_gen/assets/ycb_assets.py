@@ -54,10 +54,43 @@ def ycb_mesh_asset(object_name: str) -> MeshAsset:
     return replace(asset, vertex_colors=rgb, source=f"ycb:{object_name}", license=YCB_LICENSE, scale=report.scale)
 
 
+#: bump when the import or the colours change: cached assets of another format are ignored
+YCB_ASSET_CACHE_FORMAT = 1
+
+
 @functools.lru_cache(maxsize=128)
 def ycb_asset(object_name: str) -> MeshAsset:
     """`ycb_mesh_asset` with the convex collision parts shipped for it (`scene_gen.assets.ycb_hulls`), so a
-    fresh machine never decomposes a YCB mesh."""
+    fresh machine never decomposes a YCB mesh. Kept on disk between runs (importing and repairing a scan
+    takes ~0.1 s; reading it back ~5 ms), keyed by the STL file's content: `ycb_asset_cache_dir()`."""
+    import hashlib
+
+    from toolkit.contracts import load, save
+    from toolkit.errors import ToolkitError
+
+    digest = hashlib.sha256(ycb_path(object_name).read_bytes()).hexdigest()[:24]
+    path = ycb_asset_cache_dir() / f"{object_name}-{digest}.v{YCB_ASSET_CACHE_FORMAT}.npz"
+    try:
+        return load(MeshAsset, path)
+    except (OSError, ToolkitError):
+        pass  # absent or damaged: import it again
+    asset = _import_ycb_asset(object_name)
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        save(asset, path)
+    except (OSError, ToolkitError):
+        pass  # a read-only cache folder only costs the time
+    return asset
+
+
+def ycb_asset_cache_dir():
+    """Imported YCB assets, beside the CoACD cache (`TABLETOP_CACHE`)."""
+    from scene_gen.assets.collision import default_cache_dir
+
+    return default_cache_dir().parent / "ycb_assets"
+
+
+def _import_ycb_asset(object_name: str) -> MeshAsset:
     from scene_gen.assets.ycb_hulls import shipped_ycb_parts
 
     asset = ycb_mesh_asset(object_name)

@@ -183,6 +183,11 @@ def _disk_rest_poses(asset: MeshAsset) -> tuple[np.ndarray, np.ndarray]:
             return poses, probs
     except (OSError, KeyError, ValueError, EOFError):
         pass  # absent or damaged: compute it again
+    from scene_gen.assets.pool_cache import shipped_rest_poses
+
+    shipped = shipped_rest_poses(mesh_digest(asset.vertices, asset.faces))  # the default pool's
+    if shipped is not None:
+        return shipped
     poses, probs = stable_rest_poses(asset)
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
