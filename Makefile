@@ -41,6 +41,8 @@ $(STAMP): pyproject.toml | system-deps
 	$(BIN)/python -m pip install -q -e '.[cpu,dev,gl,distributed,tensorboard,ycb]' 2>&1 | { grep -v "$(PIP_NOISE)" || true; }
 	# pyrender pins PyOpenGL 3.1.0, which breaks its own OSMesa mode and MuJoCo's EGL; 3.1.10 fixes both.
 	$(BIN)/python -m pip install -q --no-deps PyOpenGL==3.1.10 2>&1 | { grep -v "$(PIP_NOISE)" || true; }
+	# numba kernels compiled once here, not in a new user's first scene
+	$(BIN)/python -m scene_gen.precompile
 	touch $(STAMP)
 
 demo: setup
