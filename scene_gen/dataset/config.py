@@ -55,9 +55,10 @@ class SceneConfig:
     min_gap: float = field(default=0.01, metadata=in_range(0.0, 0.5))
     edge_margin: float = field(default=0.03, metadata=in_range(0.0, 0.5))
     max_placement_attempts: int = field(default=200, metadata=in_range(1, 100_000))
-    # a room (off by default until its lighting cost fits the per-scene budget): floor out to four walls 1.4-2.6 m beyond the table, a ceiling, `room_furniture` pieces (shelves,
-    # boxes, a second table) along the walls, so no view looks into the void; replaces floor / wall_probability
-    room: bool = False
+    # a room: floor out to four walls 1.4-2.6 m beyond the table, a ceiling, `room_furniture` pieces (shelves,
+    # boxes, a second table) along the walls, so no view looks into the void; replaces floor / wall_probability.
+    # room=false: the table on a floor slab `floor_margin` wide (views past it see nothing, depth 0)
+    room: bool = True
     room_furniture: tuple[int, int] = field(default=(1, 3), metadata=ordered_pair(0, 12))
     # 1-4 point lights per scene (ceiling height, 2700-6500 K, shadows) plus ambient; headlight=true instead
     # lights each view from its camera (the renderers' earlier shading)

@@ -1,6 +1,7 @@
 """`tabletop fuse` on frame folders of a real generated scene, against TSDF fusion of the same views in memory.
 
-The views are the D435i-noise `measured` views of scene id0 of the shared `small_dataset` (424x240, 4 views).
+The views are the D435i-noise `measured` views of scene id0 of the shared `small_dataset` (424x240, 4 views),
+without the room's walls and ceiling, so that a view can look into the void.
 """
 
 from __future__ import annotations
@@ -20,19 +21,27 @@ from loaders.toscene.reader import ExtraKeyWarning, read_scene
 from scene_gen.fusion.cli import fuse_frames
 from scene_gen.fusion.frames import read_frames, write_frames
 from scene_gen.fusion.tsdf import TsdfSettings, fuse_views
+from scene_gen.scenes.room import BOX_ID, CEILING_ID, SHELVES_ID
 from scene_gen.sensor.config import SensorConfig
 from scene_gen.sensor.renderer import make_renderer
 from scene_gen.sensor.scan import scan_scene
 from scene_gen.sensor.trajectory import look_at
 from toolkit.cli.main import main
 from toolkit.contracts import Camera, CameraIntrinsics, RenderedView, Scene, load
+from toolkit.taxonomy import DESK_ID, WALL_ID
 
 ARRAYS = ("xyz", "color", "normal")
 
 
+def without_room(scene: Scene) -> Scene:
+    """The scene without walls, ceiling and wall furniture (its floor stays): views past it see nothing."""
+    room = {WALL_ID, CEILING_ID, SHELVES_ID, BOX_ID, DESK_ID}
+    return replace(scene, background=tuple(b for b in scene.background if b.class_id not in room))
+
+
 @pytest.fixture(scope="module")
 def scanned(small_dataset):
-    scene = load(Scene, small_dataset / "sidecar/TO-vanilla/id0/scene.npz")
+    scene = without_room(load(Scene, small_dataset / "sidecar/TO-vanilla/id0/scene.npz"))
     measured = [v.measured for v in scan_scene(scene, SensorConfig(width=424, height=240, num_views=4), seed=0)]
     return scene, measured
 
@@ -170,7 +179,7 @@ def test_views_looking_away_from_the_table(scanned, reference, tmp_path, capsys)
     band = lambda xyz: xyz[(xyz[:, 0] > 1.1) & (xyz[:, 0] < 1.4)]  # noqa: E731  (floor the floor view sees)
     added, before = band(arrays["xyz"]), band(reference.xyz)
     assert len(added) > len(before) + 5000
-    assert np.median(np.abs(added[:, 2])) < 0.002  # on the floor (z = 0); the noisy views' far floor is rougher
+    assert np.median(np.abs(added[:, 2])) < 0.004  # on the floor (z = 0) within a voxel; the noisy views' far floor is rougher
 
 
 def test_bad_arguments_are_one_line_errors(tmp_path, capsys):
