@@ -13,6 +13,7 @@ import errno
 import io
 import json
 import os
+import re
 import zipfile
 from collections.abc import Iterator, Mapping
 from pathlib import Path
@@ -42,19 +43,37 @@ def ensure_writable_dir(path: str | os.PathLike[str]) -> Path:
     return path
 
 
+#: OS errors that mean "this output location cannot take the file": read-only, full (space, inodes,
+#: quota), too big, too many open files, no permission. They become a one-line OutputError.
+OUTPUT_ERRNOS = frozenset({errno.ENOSPC, errno.EDQUOT, errno.EFBIG, errno.EROFS, errno.EACCES, errno.EPERM,
+                           errno.EMFILE, errno.ENFILE, errno.EIO, errno.ENOTDIR, errno.EISDIR, errno.ENAMETOOLONG})
+
+
+def output_error(path: str | os.PathLike[str], exc: OSError) -> OutputError:
+    """The one-line OutputError for an OS error while writing `path` ('cannot write P: No space left on device')."""
+    return OutputError(f"cannot write {path}: {exc.strerror or exc}")
+
+
 @contextlib.contextmanager
 def atomic_path(path: str | os.PathLike[str]) -> Iterator[Path]:
-    """Yield a temporary path beside `path`; on success rename it to `path`, on error delete it."""
+    """Yield a temporary path beside `path`; on success rename it to `path`, on error delete it.
+
+    The temporary is `<name>.tmp-<pid>`. The cleanup never masks the original error: if the folder
+    turned read-only (or vanished) mid-write, the temporary stays and the next run's
+    `remove_stale_temporaries` removes it once this process is gone. An OS error of OUTPUT_ERRNOS
+    (read-only, disk or inode exhaustion, too many open files, permission) becomes one OutputError
+    naming `path`.
+    """
     path = Path(path)
     tmp = path.with_name(f"{path.name}{_TMP_MARK}{os.getpid()}")
     try:
         yield tmp
         os.replace(tmp, path)
     except BaseException as exc:
-        with contextlib.suppress(FileNotFoundError):
+        with contextlib.suppress(OSError):  # EROFS, EACCES, ENOENT ...: keep the first error, not the cleanup's
             tmp.unlink()
-        if isinstance(exc, OSError) and exc.errno in (errno.ENOSPC, errno.EACCES, errno.EROFS, errno.EDQUOT, errno.EFBIG):
-            raise OutputError(f"cannot write {path}: {exc.strerror}") from exc
+        if isinstance(exc, OSError) and exc.errno in OUTPUT_ERRNOS:
+            raise output_error(path, exc) from exc
         raise
 
 
@@ -106,11 +125,45 @@ def write_npz_atomic(path: str | os.PathLike[str], arrays: Mapping[str, np.ndarr
     return write_bytes_atomic(path, npz_bytes(arrays, compress=compress))
 
 
+_TMP_PID = re.compile(rf"{re.escape(_TMP_MARK)}(?:probe-)?(\d+)$")
+
+
+def pid_alive(pid: int) -> bool:
+    """Whether a process with this id runs on this machine (one we may not signal counts as alive)."""
+    if pid <= 0:
+        return False
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    except OverflowError:
+        return False
+    return True
+
+
+def temporary_owner(path: str | os.PathLike[str]) -> int | None:
+    """The pid in a temporary's name (`x.npz.tmp-1234` -> 1234), None if the name is not a temporary's."""
+    m = _TMP_PID.search(Path(path).name)
+    return int(m.group(1)) if m else None
+
+
 def remove_stale_temporaries(folder: str | os.PathLike[str]) -> int:
-    """Delete temporary files left in `folder` (recursively) by a crashed writer; returns the count."""
+    """Delete temporary files left in `folder` (recursively) by crashed writers; returns the count.
+
+    Only temporaries whose writer (the pid in the name, `*.tmp-<pid>`) is no longer alive are removed:
+    a live process's in-flight file is left alone. An OS error is a one-line OutputError.
+    """
     count = 0
-    for p in Path(folder).rglob(f"*{_TMP_MARK}*"):
-        if p.is_file():
-            p.unlink()
-            count += 1
+    try:
+        for p in Path(folder).rglob(f"*{_TMP_MARK}*"):
+            owner = temporary_owner(p)
+            if owner is None or pid_alive(owner) or not p.is_file():
+                continue
+            with contextlib.suppress(FileNotFoundError):  # its writer finished meanwhile
+                p.unlink()
+                count += 1
+    except OSError as exc:
+        raise OutputError(f"cannot clean temporaries in {folder}: {exc.strerror or exc}") from exc
     return count
