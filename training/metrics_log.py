@@ -68,7 +68,7 @@ def miou_of(pred: torch.Tensor, target: torch.Tensor, num_classes: int) -> float
 
 
 METRIC_COLUMNS = ("epoch", "step", "lr", "seconds", "train_loss", "train_seg", "train_offset", "train_direction",
-                  "val_miou", "val_acc", "val_seconds", "val_macc")
+                  "val_miou", "val_acc", "val_seconds", "val_macc", "source_shares")
 
 
 def _fmt(v: object) -> str:
@@ -129,10 +129,19 @@ class MetricsLogger:
             self.writer.close()
 
 
-def read_metrics(path: str | Path) -> list[dict[str, float]]:
-    """metrics.csv rows as floats (empty cells -> NaN)."""
+def _cell(v: str) -> float | str:
+    if v == "":
+        return float("nan")
+    try:
+        return float(v)
+    except ValueError:
+        return v  # a text column (source_shares)
+
+
+def read_metrics(path: str | Path) -> list[dict[str, float | str]]:
+    """metrics.csv rows: numbers as floats (empty cells -> NaN), text columns as text."""
     with open(path, newline="") as f:
-        return [{k: (float(v) if v != "" else float("nan")) for k, v in r.items()} for r in csv.DictReader(f)]
+        return [{k: _cell(v) for k, v in r.items()} for r in csv.DictReader(f)]
 
 
 def mean_of(values: Sequence[float]) -> float:

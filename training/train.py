@@ -262,6 +262,15 @@ def _make_optimizer(model: torch.nn.Module, cfg: TrainConfig) -> tuple[torch.opt
     return opt, sched
 
 
+def mix_report(train_set, drawn: torch.Tensor) -> str:
+    """'name items share (target T); ...' of the items each source of a MixedDataset gave this epoch."""
+    total = float(drawn.sum()) or 1.0
+    ratios = np.asarray([src.ratio for src in train_set.sources], np.float64)
+    target = ratios / ratios.sum()
+    return "; ".join(f"{Path(src.name).name or k} {int(n)} {n / total:.3f} (target {t:.3f})"
+                     for k, (src, n, t) in enumerate(zip(train_set.sources, drawn.tolist(), target, strict=True)))
+
+
 def train(cfg: TrainConfig, out_dir: str | os.PathLike[str] | None = None, resume: bool = False, *,
           train_dataset: Dataset | None = None, val_dataset: Dataset | None = None,
           num_classes: int | None = None) -> TrainResult:
@@ -358,8 +367,12 @@ def train(cfg: TrainConfig, out_dir: str | os.PathLike[str] | None = None, resum
             loader = DataLoader(train_set, batch_sampler=list(schedule), collate_fn=collate_points,
                                 num_workers=cfg.data.num_workers, pin_memory=device.type == "cuda")
             parts_log: list[torch.Tensor] = []
+            n_sources = len(getattr(train_set, "sources", ())) or 1
+            seen = torch.zeros(n_sources, dtype=torch.float64)  # items per source this epoch (this process)
             for i, batch in enumerate(loader):
                 _require_labels(batch)
+                if "source" in batch:
+                    seen += torch.bincount(batch["source"].cpu(), minlength=n_sources).double()
                 batch = to_device(batch, device, dtype)
                 with amp_ctx():
                     out_dict = ddp_model(batch)
@@ -399,6 +412,10 @@ def train(cfg: TrainConfig, out_dir: str | os.PathLike[str] | None = None, resum
             row = {"epoch": epoch, "step": step, "lr": lr, "seconds": train_s, "train_loss": means[0],
                    "train_seg": means[1], "train_offset": means[2], "train_direction": means[3],
                    "val_miou": miou, "val_acc": acc, "val_seconds": val_s, "val_macc": macc}
+            if n_sources > 1:  # the mix each epoch really drew, next to its target
+                drawn = all_reduce_sum(seen.to(device)).cpu()
+                row["source_shares"] = mix_report(train_set, drawn)
+                _log(info, f"epoch {epoch} mix: {row['source_shares']}")
             logger.log_epoch(row)
             result.metrics.append(row)
             result.epochs.append(epoch)

@@ -240,3 +240,17 @@ def test_shipped_configs_load_and_build_their_model(name):
     model = build_model(cfg.model)
     assert sum(p.numel() for p in model.parameters()) > 0
     assert cfg.model.mnfs  # every shipped recipe is the paper's method
+
+
+def test_a_mixed_run_reports_the_mix_it_drew_each_epoch(small_dataset, tmp_path):
+    """Generated scenes (the real pipeline's) mixed with TO-Scene-format files written apart from it."""
+    generated = small_dataset / "TO-vanilla" / "train"
+    real = write_scenes(tmp_path / "real", [10, 11, 12])[0].parent
+    cfg = load_train_config(SMOKE, [f"data.train=[{real},{generated}]", "data.train_ratios=[0.75,0.25]",
+                                    "data.epoch_length=8", "train.epochs=2", "train.threads=1", "train.batch_size=2",
+                                    "data.train_label_maps=[toscene52+background,toscene52+background]"])
+    res = train(cfg, tmp_path / "run")
+    rows = read_metrics(tmp_path / "run" / "metrics.csv")
+    assert len(rows) == 2 and len(res.metrics) == 2
+    for row in rows:
+        assert row["source_shares"] == "real 6 0.750 (target 0.750); train 2 0.250 (target 0.250)", row
