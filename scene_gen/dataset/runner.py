@@ -47,6 +47,7 @@ from scene_gen.dataset.bookkeeping import (
     write_records,
 )
 from scene_gen.dataset.config import GenerateConfig
+from scene_gen.dataset.run_lock import run_lock
 from scene_gen.export.glb import export_glb
 from scene_gen.fusion.crop import crop_to_table
 from scene_gen.fusion.density import resample_density
@@ -64,6 +65,7 @@ from toolkit.contracts import Camera, LabelledCloud, Scene, save
 from toolkit.errors import OutputError
 from toolkit.io import (
     ensure_writable_dir,
+    output_error,
     remove_stale_temporaries,
     write_json_atomic,
 )
@@ -462,9 +464,17 @@ def generate_dataset(
     A write failure (disk full, read-only folder) stops the run with an OutputError after recording the
     scenes finished so far; rerunning the same command completes it.
     """
+    root = Path(out)
+    ensure_writable_dir(root)
+    with run_lock(root):  # one run per folder: a second one is refused naming this one (run_lock.py)
+        return _generate_locked(root, num_scenes, seed, cfg, preset, overwrite, progress, workers, ray)
+
+
+def _generate_locked(root: Path, num_scenes: int, seed: int, cfg: GenerateConfig, preset: str, overwrite: bool,
+                     progress: bool | None, workers: int, ray: bool | str) -> RunSummary:
+    """generate_dataset's run, with the folder's run lock held."""
     from tqdm import tqdm
 
-    root = Path(out)
     paths = DatasetPaths(root=root, variant=cfg.output.variant)
     record = _run_record(num_scenes, seed, preset, cfg)
     prepare_output(root, record, paths, overwrite)
@@ -493,6 +503,8 @@ def generate_dataset(
             bar.set_postfix(points=outcome.points, objects=outcome.objects)
     except OutputError as exc:
         stopped = exc
+    except OSError as exc:  # a write outside atomic_path (a folder's mkdir): the same clean stop
+        stopped = output_error(exc.filename or root, exc)
     finally:
         bar.close()
     try:
@@ -501,6 +513,8 @@ def generate_dataset(
         write_card(root, dataset_card(paths, jobs, record, _versions(), point_histogram))
     except OutputError as exc:
         stopped = stopped or exc
+    except OSError as exc:  # e.g. inodes run out in a split list's mkdir
+        stopped = stopped or output_error(exc.filename or root, exc)
     if stopped is not None:
         done = sum(paths.done_marker(j).exists() for j in jobs)
         raise OutputError(f"run stopped: {stopped} ({done} of {len(jobs)} scenes are finished and intact; "
