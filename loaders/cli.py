@@ -5,13 +5,16 @@ from __future__ import annotations
 import argparse
 
 from loaders.convert import FORMATS, convert_dataset
+from loaders.names import show
 
 
 def run_convert(args: argparse.Namespace) -> int:
     result = convert_dataset(args.src, args.dst, to=args.to, from_=args.from_, progress=not args.no_progress)
     print(
         f"converted {result.scenes} scene(s) {result.source_format} -> {result.target_format} into "
-        f"{result.destination} ({result.copied_meta_files} meta_data file(s) copied)"
+        f"{show(result.destination)} ({result.copied_meta_files} meta_data file(s) copied"
+        + (f"; {len(result.renamed)} unsafe name(s) renamed, see the warnings" if result.renamed else "")
+        + ")"
     )
     return 0
 

@@ -7,6 +7,10 @@ Every format keeps the same dataset layout; only the scene entries differ:
     ply        <root>/TO-<variant>/<split>/<name>.ply
 
 `meta_data/` (split lists and class means) is copied byte for byte, so split lists keep working.
+Sources must be regular files or folders (a FIFO or a device is refused, never opened). Output paths
+are built only from validated names (`loaders.names`): a scene or folder name that is `.`/`..`,
+empty, holds a separator or control character or is not UTF-8 is renamed (reported with a
+`NameWarning` and in `ConvertResult.renamed`), and every write is checked to stay under DST.
 Any folder structure below the root is mirrored (scenes are found by walking it, `meta_data`
 excluded). Every scene is read and validated (`loaders.toscene.validate_arrays`) before it is
 written, and every file is written atomically.
@@ -22,15 +26,18 @@ from __future__ import annotations
 
 import os
 import re
+import stat
+import warnings
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
 from tqdm import tqdm
 
+from loaders.names import NameAllocator, check_inside, sanitise, show, unsafe_reason
 from loaders.ply import read_scene_ply, write_scene_ply
 from loaders.pointcept import is_scene_folder, scene_arrays_from_folder, write_scene_folder
-from loaders.toscene.reader import SceneFormatError, emit_warnings, read_scene, validate_arrays
+from loaders.toscene.reader import FormatWarning, SceneFormatError, emit_warnings, read_scene, validate_arrays
 from toolkit.errors import FormatError
 from toolkit.io import ensure_writable_dir, write_bytes_atomic, write_npz_atomic
 
@@ -47,13 +54,45 @@ class SceneData:
     compressed: bool = False
 
 
+class NameWarning(FormatWarning):
+    """A source name could not be used as an output name and was renamed."""
+
+
 @dataclass(frozen=True)
 class ConvertResult:
+    """What `convert_dataset` did; `renamed` holds (source path, output path) per renamed name."""
+
     source_format: str
     target_format: str
     scenes: int
     copied_meta_files: int
     destination: Path
+    renamed: tuple[tuple[str, str], ...] = ()
+
+
+def _file_kind(mode: int) -> str:
+    if stat.S_ISFIFO(mode):
+        return "a FIFO"
+    if stat.S_ISCHR(mode) or stat.S_ISBLK(mode):
+        return "a device"
+    if stat.S_ISSOCK(mode):
+        return "a socket"
+    return "not a regular file"
+
+
+def check_source(src: Path) -> None:
+    """FormatError unless `src` (symlinks followed) is an existing regular file or folder."""
+    try:
+        st = os.stat(src)
+    except FileNotFoundError:
+        raise FormatError(f"{show(src)}: no such file or folder") from None
+    except OSError as exc:
+        raise FormatError(f"{show(src)}: cannot read ({exc.strerror or exc})") from None
+    if not (stat.S_ISREG(st.st_mode) or stat.S_ISDIR(st.st_mode)):
+        raise FormatError(
+            f"{show(src)}: is {_file_kind(st.st_mode)}, not a regular file or folder; expected a .npz or .ply scene "
+            f"file, a Pointcept scene folder or a dataset root"
+        )
 
 
 def _check_format(fmt: str, what: str) -> str:
@@ -98,8 +137,7 @@ def _entries(root: Path) -> Iterator[tuple[str, Path]]:
 def detect_format(src: str | os.PathLike[str]) -> str:
     """"toscene", "pointcept" or "ply" for a scene file, a scene folder or a dataset root."""
     src = Path(src)
-    if not src.exists():
-        raise FormatError(f"{src}: no such file or folder")
+    check_source(src)
     if src.is_file():
         if src.suffix == ".npz":
             return "toscene"
@@ -122,6 +160,7 @@ def detect_format(src: str | os.PathLike[str]) -> str:
 def load_scene(path: str | os.PathLike[str], fmt: str | None = None) -> SceneData:
     """Read and validate one scene of any format (FormatError naming the file otherwise)."""
     path = Path(path)
+    check_source(path)
     fmt = _check_format(fmt or detect_format(path), "source")
     if fmt == "toscene":
         scene = read_scene(path)
@@ -152,7 +191,47 @@ def save_scene(scene: SceneData, path: str | os.PathLike[str], fmt: str) -> Path
 
 
 def target_path(folder: Path, name: str, fmt: str) -> Path:
+    """`folder/<name><suffix of fmt>`; FormatError if `name` is not a safe file name (see `loaders.names`)."""
+    reason = unsafe_reason(name, _SUFFIX[fmt])
+    if reason:
+        raise FormatError(f"{show(folder)}: cannot name an output after a scene: {reason}")
     return folder / f"{name}{_SUFFIX[fmt]}"
+
+
+def plan_outputs(src: Path, dst: Path, items: list[tuple[Path, str, str]]) -> tuple[dict[Path, Path], list[tuple[str, str]]]:
+    """Output paths under `dst` for source paths under `src`, built from validated names only.
+
+    `items` holds (source path, output leaf name, output suffix). Folder names are mirrored and the
+    leaf named `leaf + suffix`; an unsafe component is renamed (unique in its output folder, safe names
+    keep theirs). Returns ({source path: output path}, [(source, output) of each renamed component]).
+    """
+    namer = NameAllocator()
+    leaves = [(p, p.relative_to(src).parts[:-1], leaf, suffix) for p, leaf, suffix in items]
+    dirs = sorted({d[:i] for _, d, _, _ in leaves for i in range(1, len(d) + 1)}, key=lambda t: (len(t), t))
+    dir_map: dict[tuple[str, ...], tuple[str, ...]] = {(): ()}
+    out: dict[Path, Path] = {}
+    renamed: list[tuple[str, str]] = []
+    depth = max((len(d) for _, d, _, _ in leaves), default=0)
+    for level in range(depth + 1):
+        level_dirs = [d for d in dirs if len(d) == level + 1]
+        level_leaves = [x for x in leaves if len(x[1]) == level]
+        pending_dirs = [d for d in level_dirs if not namer.reserve(dir_map[d[:-1]], d[-1])]
+        for d in level_dirs:
+            if d not in pending_dirs:
+                dir_map[d] = dir_map[d[:-1]] + (d[-1],)
+        pending = []
+        for x in level_leaves:
+            if namer.reserve(dir_map[x[1]], x[2], x[3]):
+                out[x[0]] = dst.joinpath(*dir_map[x[1]], x[2] + x[3])
+            else:
+                pending.append(x)
+        for d in pending_dirs:
+            dir_map[d] = dir_map[d[:-1]] + (namer.allocate(dir_map[d[:-1]], d[-1]),)
+            renamed.append((show(src.joinpath(*d)), show(dst.joinpath(*dir_map[d]))))
+        for p, d, leaf, suffix in pending:
+            out[p] = dst.joinpath(*dir_map[d], namer.allocate(dir_map[d], leaf, suffix) + suffix)
+            renamed.append((show(p), show(out[p])))
+    return out, renamed
 
 
 def convert_scene(src: str | os.PathLike[str], dst: str | os.PathLike[str], to: str, from_: str | None = None) -> Path:
@@ -171,18 +250,25 @@ def convert_dataset(
     """Convert a whole dataset (or one scene) from `src` into `dst` in format `to`."""
     src, dst = Path(src), Path(dst)
     _check_format(to, "target")
+    check_source(src)
     fmt = _check_format(from_, "source") if from_ else detect_format(src)
     if src.is_file() or (fmt == "pointcept" and is_scene_folder(src)):
         name = src.stem if src.is_file() else src.name
+        renamed: tuple[tuple[str, str], ...] = ()
         if dst.suffix in (".npz", ".ply") or (to == "pointcept" and not dst.exists()):
             out = dst
         else:
-            out = target_path(dst, name, to)
+            safe = name if unsafe_reason(name, _SUFFIX[to]) is None else sanitise(name, 255 - len(_SUFFIX[to]))
+            out = check_inside(dst, target_path(dst, safe, to))
+            if safe != name:
+                renamed = ((show(src), show(out)),)
+                warnings.warn(f"{show(src)}: {unsafe_reason(name, _SUFFIX[to])}; written as {show(out)}", NameWarning,
+                              stacklevel=2)
         ensure_writable_dir(out.parent)
         convert_scene(src, out, to, fmt)
-        return ConvertResult(fmt, to, 1, 0, out)
+        return ConvertResult(fmt, to, 1, 0, out, renamed)
     if not src.is_dir():
-        raise FormatError(f"{src}: no such file or folder")
+        raise FormatError(f"{show(src)}: no such file or folder")
     entries = [p for kind, p in _entries(src) if kind == fmt]
     if not entries:
         raise FormatError(f"{src}: no {fmt} scenes found")
@@ -193,16 +279,20 @@ def convert_dataset(
     for child in src.iterdir():
         if child.is_dir() and _is_meta(child.name):
             meta_files += [p for p in sorted(child.rglob("*")) if p.is_file() and ".tmp-" not in p.name]
+    items = [(p, p.name, "") for p in meta_files]
+    items += [(p, p.name if fmt == "pointcept" else p.stem, _SUFFIX[to]) for p in entries]
+    outputs, renamed = plan_outputs(src, dst, items)
+    for source, target in renamed:
+        warnings.warn(f"{source}: unsafe output name; written as {target}", NameWarning, stacklevel=2)
     for p in meta_files:
-        out = dst / p.relative_to(src)
+        out = check_inside(dst, outputs[p])
         out.parent.mkdir(parents=True, exist_ok=True)
         with open(p, "rb") as f:
             write_bytes_atomic(out, f.read())
     for p in tqdm(entries, desc=f"convert {fmt} -> {to}", unit="scene", disable=not progress):
-        rel = p.relative_to(src)
         scene = load_scene(p, fmt)
-        out = target_path(dst / rel.parent, scene.name, to)
+        out = check_inside(dst, outputs[p])
         if (to == "pointcept" and out.is_file()) or (to != "pointcept" and out.is_dir()):
-            raise FormatError(f"{out}: exists and is a {'file' if out.is_file() else 'folder'}; cannot write a {to} scene there")
+            raise FormatError(f"{show(out)}: exists and is a {'file' if out.is_file() else 'folder'}; cannot write a {to} scene there")
         save_scene(scene, out, to)
-    return ConvertResult(fmt, to, len(entries), len(meta_files), dst)
+    return ConvertResult(fmt, to, len(entries), len(meta_files), dst, tuple(renamed))

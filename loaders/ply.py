@@ -6,9 +6,13 @@ files with scalar properties, and list properties of constant length (triangle f
 Scene PLY files (ScanNet style): one `vertex` element with `x y z red green blue` and, for labelled
 scenes, `label` (raw TO-Scene semantic id) and `instance`; optional `nx ny nz` (normals) and one
 property per other 1-D extra key; one `bbox` element (`cx cy cz dx dy dz class_id`) for labelled
-scenes. A `comment toscene {...}` line records the original dtypes, key order and compression, so
+scenes. An extra key whose name is not a safe PLY property name (ASCII letters, digits, `_ . + -`,
+at most 64 characters) or equals a built-in column (`x`, `red`, `label`, `instance`, `nx`, ...) is
+written as `extra_<sanitised key>` (unique, with a `_2`, `_3`... suffix) with a `PlyNameWarning`;
+the comment maps it back. A `comment toscene {...}` line records the original dtypes, key order and compression, so
 `PLY -> TO-Scene` restores every array bitwise. Dtype changes inside the PLY (restored on the way
-back): float16 -> float, 64-bit integers -> int/uint (values checked to fit), bool -> uchar, any
+back): float16 -> float, 64-bit integers -> int/uint (or double when a value needs more than 32
+bits; exact below 2**53, refused beyond), bool -> uchar, any
 byte order -> little-endian. Foreign PLY files (no toscene comment) read as xyz float32, colour
 uint8, label/instance int32, and their boxes are computed from the labels.
 """
@@ -17,11 +21,15 @@ from __future__ import annotations
 
 import json
 import os
+import re
+import stat
+import warnings
 from collections.abc import Mapping
 from pathlib import Path
 
 import numpy as np
 
+from loaders.toscene.reader import FormatWarning
 from toolkit.errors import FormatError
 from toolkit.io import write_bytes_atomic
 
@@ -33,6 +41,26 @@ PLY_TYPES = {
 _NAMES = {"i1": "char", "u1": "uchar", "i2": "short", "u2": "ushort", "i4": "int", "u4": "uint", "f4": "float", "f8": "double"}
 _MAX_HEADER = 1 << 16
 _MAX_ELEMENTS = 200_000_000
+#: Most columns an (N, k) extra key may have in a scene PLY (one property per column).
+MAX_COLUMNS = 16
+_SAFE_NAME = re.compile(r"[A-Za-z0-9_][A-Za-z0-9_.+\-]{0,63}")
+#: Vertex property names with a meaning in scene PLY files (an extra key may not take them).
+BUILTIN_COLUMNS = ("x", "y", "z", "red", "green", "blue", "alpha", "label", "instance", "nx", "ny", "nz")
+
+
+class PlyNameWarning(FormatWarning):
+    """An extra key was written under another PLY property name (recorded in the toscene comment)."""
+
+
+def safe_property_name(name: str) -> bool:
+    """Whether `name` can be a PLY element or property name: one ASCII token, 1-64 characters."""
+    return isinstance(name, str) and _SAFE_NAME.fullmatch(name) is not None
+
+
+def _check_header_text(path, what: str, text: str) -> None:
+    if not safe_property_name(text):
+        raise FormatError(f"{path}: PLY {what} {text!r} is not one ASCII token of 1-64 characters "
+                          f"(letters, digits, _ . + -)")
 
 
 def ply_dtype(dtype: np.dtype) -> np.dtype:
@@ -48,14 +76,24 @@ def ply_dtype(dtype: np.dtype) -> np.dtype:
 
 
 def write_ply(path: str | os.PathLike[str], elements: Mapping[str, np.ndarray], comments: tuple[str, ...] = ()) -> Path:
-    """Write structured arrays (one per element, scalar fields only) as binary little-endian PLY."""
+    """Write structured arrays (one per element, scalar fields only) as binary little-endian PLY.
+
+    Element and property names must be safe tokens (`safe_property_name`), comments single ASCII
+    lines, and the header at most 64 KiB, so that `read_ply` reads every file written here;
+    FormatError otherwise (nothing is written).
+    """
+    for c in comments:
+        if not c.isascii() or any(ch in c for ch in "\r\n\x00"):
+            raise FormatError(f"{path}: a PLY comment must be one ASCII line")
     header = ["ply", "format binary_little_endian 1.0", *(f"comment {c}" for c in comments)]
     body = []
     for name, arr in elements.items():
+        _check_header_text(path, "element name", name)
         header.append(f"element {name} {len(arr)}")
         fields = []
         names = arr.dtype.names
         for j, field in enumerate(names):
+            _check_header_text(path, f"property name (element {name!r})", field)
             t = np.dtype(arr.dtype.fields[field][0])
             base = t.subdtype[0] if t.subdtype else t
             key = base.newbyteorder("<").str[1:]
@@ -70,21 +108,32 @@ def write_ply(path: str | os.PathLike[str], elements: Mapping[str, np.ndarray], 
             fields.append((field, base.newbyteorder("<")))
         body.append(np.ascontiguousarray(arr.astype(np.dtype(fields))).tobytes())
     header.append("end_header")
-    return write_bytes_atomic(path, ("\n".join(header) + "\n").encode("ascii") + b"".join(body))
+    head = ("\n".join(header) + "\n").encode("ascii")
+    if len(head) > _MAX_HEADER:
+        raise FormatError(f"{path}: the PLY header would be {len(head)} bytes, over the {_MAX_HEADER}-byte limit "
+                          f"of readers (too many or too long property names)")
+    return write_bytes_atomic(path, head + b"".join(body))
 
 
 def read_ply(path: str | os.PathLike[str]) -> tuple[dict[str, np.ndarray], list[str]]:
     """(structured array per element, comment lines) of a PLY file; FormatError on any problem."""
     path = Path(path)
     try:
+        if not stat.S_ISREG(os.stat(path).st_mode):
+            raise FormatError(f"{path}: not a regular file (a FIFO or device is never opened)")
         with open(path, "rb") as f:
             head = f.read(_MAX_HEADER)
-            end = head.find(b"end_header")
+            end, pos = -1, 0
+            while pos < len(head):  # the header ends at a line that is exactly "end_header"
+                nl = head.find(b"\n", pos)
+                if nl < 0:
+                    break
+                if head[pos:nl].strip() == b"end_header":
+                    end = pos
+                    break
+                pos = nl + 1
             if not head.startswith(b"ply") or end < 0:
-                raise FormatError(f"{path}: not a PLY file (no 'ply' magic or no end_header in the first 64 KiB)")
-            nl = head.find(b"\n", end)
-            if nl < 0:
-                raise FormatError(f"{path}: truncated PLY header")
+                raise FormatError(f"{path}: not a PLY file (no 'ply' magic or no end_header line in the first 64 KiB)")
             data_start = nl + 1
             text = head[:end].decode("ascii", errors="replace")
             f.seek(0, 2)
@@ -172,7 +221,11 @@ def _fit(arr: np.ndarray, where: str) -> np.ndarray:
     target = ply_dtype(arr.dtype)
     out = arr.astype(target)
     if not np.array_equal(out.astype(arr.dtype), arr):
-        raise FormatError(f"{where}: values of dtype {arr.dtype} do not fit PLY type {target}")
+        if arr.dtype.kind in "iu" and arr.size and int(np.abs(arr.astype(np.float64)).max()) < 2**53:
+            wide = arr.astype("<f8")  # 64-bit integers beyond 32 bits: exact in double below 2**53
+            if np.array_equal(wide.astype(arr.dtype), arr):
+                return wide
+        raise FormatError(f"{where}: values of dtype {arr.dtype} do not fit PLY type {target} (nor exactly a double)")
     return out
 
 
@@ -186,15 +239,22 @@ def write_scene_ply(path: str | os.PathLike[str], arrays: Mapping[str, np.ndarra
         cols.append(("label", _fit(arrays["semantic_label"], f"{path} semantic_label")))
     if "instance_label" in arrays:
         cols.append(("instance", _fit(arrays["instance_label"], f"{path} instance_label")))
+    props = extra_property_names(arrays)
     for key, arr in arrays.items():
         if key in ("xyz", "color", "semantic_label", "instance_label", "bbox"):
             continue
         if key == "normal" and arr.shape == xyz.shape:
             cols += [(c, _fit(arr[:, i], f"{path} normal")) for i, c in enumerate(("nx", "ny", "nz"))]
-        elif arr.shape == (len(xyz),):
-            cols.append((key, _fit(arr, f"{path} {key}")))
+        elif key in props and arr.ndim == 1:
+            if props[key] != (key,):
+                warnings.warn(f"{path}: extra key {key!r} is not a safe, unique PLY property name; written as "
+                              f"{props[key][0]!r}", PlyNameWarning, stacklevel=2)
+            cols.append((props[key][0], _fit(arr, f"{path} {key!r}")))
+        elif key in props:
+            cols += [(c, _fit(arr[:, j], f"{path} {key!r}")) for j, c in enumerate(props[key])]
         else:
-            raise FormatError(f"{path}: extra key {key!r} of shape {arr.shape} has no PLY vertex property")
+            raise FormatError(f"{path}: extra key {key!r} of shape {arr.shape} has no PLY vertex property "
+                              f"(expected ({len(xyz)},) or ({len(xyz)}, 1..{MAX_COLUMNS}))")
     vertex = np.zeros(len(xyz), np.dtype([(n, a.dtype) for n, a in cols]))
     for n, a in cols:
         vertex[n] = a
@@ -212,7 +272,56 @@ def write_scene_ply(path: str | os.PathLike[str], arrays: Mapping[str, np.ndarra
         "shapes": {k: list(v.shape) for k, v in arrays.items() if k == "bbox"},
         "compressed": bool(compressed),
     }
+    renamed = {k: v[0] for k, v in props.items() if arrays[k].ndim == 1 and v != (k,)}
+    if renamed:
+        meta["props"] = renamed
+    columns = {k: list(v) for k, v in props.items() if arrays[k].ndim == 2}
+    if columns:
+        meta["columns"] = columns
     return write_ply(path, elements, comments=(_COMMENT + json.dumps(meta, sort_keys=True),))
+
+
+def extra_property_names(arrays: Mapping[str, np.ndarray]) -> dict[str, tuple[str, ...]]:
+    """The vertex property names of each extra key (keys beyond xyz, color, labels, bbox, (N, 3) normal).
+
+    A 1-D key gets one property: its own name when safe and not taken by a built-in column or an
+    earlier key, else `extra_<key with every character outside [A-Za-z0-9_] as _>` (unique with a
+    `_2`... suffix). An (N, k) key (1 <= k <= MAX_COLUMNS) gets k properties `<name>_0 .. <name>_<k-1>`.
+    Keys of other shapes get no entry (the writer refuses them).
+    """
+    n = len(arrays["xyz"]) if "xyz" in arrays else -1
+    skip = {"xyz", "color", "semantic_label", "instance_label", "bbox"}
+    extras = [k for k in arrays if k not in skip and not (k == "normal" and np.shape(arrays[k]) == (n, 3))]
+    width = {}
+    for k in extras:
+        shape = np.shape(arrays[k])
+        if shape == (n,):
+            width[k] = 0
+        elif len(shape) == 2 and shape[0] == n and 1 <= shape[1] <= MAX_COLUMNS:
+            width[k] = shape[1]
+    used = set(BUILTIN_COLUMNS)
+    out: dict[str, tuple[str, ...]] = {}
+    pending = []
+    for k in width:
+        if width[k] == 0 and safe_property_name(k) and k not in used:
+            used.add(k)
+            out[k] = (k,)
+        else:
+            pending.append(k)
+    for k in pending:
+        base = k if safe_property_name(k) and len(k) <= 50 else "extra_" + re.sub(r"[^A-Za-z0-9_]", "_", k)[:50]
+        if width[k] == 0 and base in used:
+            base = "extra_" + re.sub(r"[^A-Za-z0-9_]", "_", k)[:50]
+        i = 1
+        while True:
+            stem = base if i == 1 else f"{base}_{i}"
+            names = (stem,) if width[k] == 0 else tuple(f"{stem}_{j}" for j in range(width[k]))
+            if not used.intersection(names):
+                break
+            i += 1
+        used.update(names)
+        out[k] = names
+    return {k: out[k] for k in extras if k in out}
 
 
 def read_scene_ply(path: str | os.PathLike[str]) -> tuple[dict[str, np.ndarray], bool]:
@@ -266,6 +375,15 @@ def read_scene_ply(path: str | os.PathLike[str]) -> tuple[dict[str, np.ndarray],
         keys, dtypes = list(meta["keys"]), dict(meta["dtypes"])
         for extra in names - known:
             arrays[extra] = v[extra]
+        for key, prop in dict(meta.get("props", {})).items():
+            if prop not in names - known:
+                raise FormatError(f"{path}: property {prop!r} (key {key!r} in the toscene comment) is not in the file")
+            arrays[key] = v[prop]
+        for key, cols in dict(meta.get("columns", {})).items():
+            missing = [c for c in cols if c not in names - known]
+            if missing or not cols:
+                raise FormatError(f"{path}: properties {missing} (key {key!r} in the toscene comment) are not in the file")
+            arrays[key] = np.stack([v[c] for c in cols], axis=1)
         out = {}
         for k in keys:
             if k not in arrays:

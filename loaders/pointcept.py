@@ -7,7 +7,9 @@
     <scene>/instance.npy  int32 (N,) instance ids (0 background)
     <scene>/normal.npy    (N, 3) if the source had normals
     <scene>/bbox.npy      (K, 7) the TO-Scene boxes, stored dtype kept
-    <scene>/<key>.npy     any other extra per-point key of the source, stored dtype kept
+    <scene>/<key>.npy     any other extra per-point key of the source, stored dtype kept; a key that
+                          is not a safe file name (`loaders.names`) or equals a file above is
+                          written as `extra_<sanitised key>.npy` (`meta.json` "stems" maps it back)
     <scene>/meta.json     format, version, source name, original key order, dtypes, compression
 
 Test-split scenes have no segment/instance/bbox. `coord` and `color` are written in their canonical
@@ -22,12 +24,16 @@ from __future__ import annotations
 import io
 import json
 import os
+import stat
+import warnings
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from loaders.names import NameAllocator, show
+from loaders.toscene.reader import FormatWarning
 from toolkit.errors import FormatError
 from toolkit.io import write_bytes_atomic, write_json_atomic
 
@@ -69,12 +75,15 @@ def write_scene_folder(folder: str | os.PathLike[str], arrays: Mapping[str, np.n
                        compressed: bool = False) -> Path:
     """Write one scene (TO-Scene key names, any dtypes) as a Pointcept folder; meta.json last."""
     folder = Path(folder)
+    stems = file_stems(arrays)
+    renamed = {k: v for k, v in stems.items() if k not in FILES and k != v}
+    for key, stem in renamed.items():
+        warnings.warn(f"{show(folder)}: extra key {show(key)!r} is not a safe, unique file name; written as {stem}.npy",
+                      FormatWarning, stacklevel=2)
     folder.mkdir(parents=True, exist_ok=True)
     files = {}
     for key, arr in arrays.items():
-        stem, dtype = FILES.get(key, (key, None))
-        if stem in ("meta",) or "/" in stem:
-            raise FormatError(f"{folder}: key {key!r} cannot be written as a Pointcept file")
+        stem, dtype = stems[key], FILES.get(key, (key, None))[1]
         out = _canonical(np.asarray(arr), dtype)
         write_bytes_atomic(folder / f"{stem}.npy", _npy_bytes(out))
         files[stem] = out.dtype.str
@@ -89,8 +98,24 @@ def write_scene_folder(folder: str | os.PathLike[str], arrays: Mapping[str, np.n
         "num_points": int(np.asarray(arrays["xyz"]).shape[0]),
         "segment": "raw TO-Scene semantic ids",
     }
+    if renamed:
+        meta["stems"] = renamed
     write_json_atomic(folder / "meta.json", meta)
     return folder
+
+
+def file_stems(arrays: Mapping[str, Any]) -> dict[str, str]:
+    """The .npy file stem of every key: the canonical ones for TO-Scene keys, the key itself for a safe
+    extra key, `extra_<sanitised key>` (unique) for an extra key that is unsafe or taken."""
+    namer = NameAllocator()
+    for stem in ("meta", *_STEMS):
+        namer.reserve(None, stem, ".npy")
+    stems = {key: FILES[key][0] for key in arrays if key in FILES}
+    pending = [k for k in arrays if k not in FILES and not namer.reserve(None, k, ".npy")]
+    for key in arrays:
+        if key not in FILES:
+            stems[key] = key if key not in pending else namer.allocate(None, f"extra_{key}", ".npy")
+    return {k: stems[k] for k in arrays}
 
 
 def read_meta(folder: Path) -> dict[str, Any] | None:
@@ -111,6 +136,8 @@ def read_meta(folder: Path) -> dict[str, Any] | None:
 def load_npy(path: Path, mmap: bool = False) -> np.ndarray:
     """One .npy file, never with pickle; FormatError naming the file otherwise."""
     try:
+        if not stat.S_ISREG(os.stat(path).st_mode):
+            raise FormatError(f"{show(path)}: not a regular file (a FIFO or device is never opened)")
         return np.load(path, mmap_mode="r" if mmap else None, allow_pickle=False)
     except (OSError, ValueError, EOFError) as exc:
         raise FormatError(f"{path}: unreadable .npy ({exc})") from None
@@ -162,11 +189,12 @@ def scene_arrays_from_folder(folder: str | os.PathLike[str]) -> tuple[dict[str, 
         return out, False
     out = {}
     try:
+        renamed = meta.get("stems", {})
         for key in meta["keys"]:
-            stem = FILES.get(key, (key, None))[0]
+            stem = renamed[key] if key in renamed else FILES.get(key, (key, None))[0]
             if stem not in stored:
                 raise FormatError(f"{folder}: {stem}.npy (key {key!r} in meta.json) is missing")
             out[key] = np.ascontiguousarray(stored[stem].astype(np.dtype(meta["dtypes"][key])))
-    except (KeyError, TypeError) as exc:
-        raise FormatError(f"{folder / 'meta.json'}: bad metadata ({exc})") from None
+    except (KeyError, TypeError, AttributeError, ValueError) as exc:
+        raise FormatError(f"{show(folder / 'meta.json')}: bad metadata ({exc})") from None
     return out, bool(meta.get("compressed", False))

@@ -1,9 +1,10 @@
 """Safe, bounded reading of .npz archives (no pickle, no unbounded allocation).
 
 `read_npz_members` opens the zip itself and parses every member's .npy header before reading any
-data, so a file that declares a huge shape, an object (pickled) dtype, or a size that disagrees
-with the archive is refused without allocating. Data are read in chunks, so memory grows only with
-bytes actually present. Every problem is reported as a string naming the member; the caller turns
+data, so a file that declares a huge shape, an object (pickled) dtype, a size that disagrees
+with the archive, a size over the `loaders.settings.ReadLimits` budget (points, total bytes, extra
+keys) or a zip-bomb compression ratio is refused without allocating. Only regular files are opened
+(never a FIFO or a device). Data are read in chunks, so memory grows only with bytes actually present. Every problem is reported as a string naming the member; the caller turns
 them into one FormatError naming the file.
 """
 
@@ -12,12 +13,15 @@ from __future__ import annotations
 import ast
 import math
 import os
+import stat
 import zipfile
 import zlib
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+
+from loaders.settings import DEFAULT_LIMITS, ReadLimits
 
 #: Largest number of elements one member may declare (50 M points x 3 coordinates).
 DEFAULT_MAX_ELEMENTS = 150_000_000
@@ -91,18 +95,66 @@ def _parse_header(f, member: str) -> tuple[tuple[int, ...], bool, np.dtype, int]
     return shape, fortran, dtype, start + hlen
 
 
-def read_npz_members(path: str | os.PathLike[str], max_elements: int = DEFAULT_MAX_ELEMENTS) -> NpzContents:
-    """Read every .npy member of the archive at `path`.
+@dataclass(frozen=True)
+class _Member:
+    info: zipfile.ZipInfo
+    key: str
+    shape: tuple[int, ...]
+    fortran: bool
+    dtype: np.dtype
+    header_len: int
 
-    Raises ValueError (with the reason) when the file is not a readable zip archive at all; problems
-    with single members are collected in `NpzContents.problems` ("member 'xyz': ...").
+    @property
+    def count(self) -> int:
+        return math.prod(self.shape)
+
+    @property
+    def nbytes(self) -> int:
+        return self.count * self.dtype.itemsize
+
+
+def _regular_file_size(path: Path) -> int:
+    """Size in bytes of the regular file at `path` (symlinks followed); ValueError for anything else.
+
+    A FIFO would block `open` forever and a device (`/dev/zero`) never ends, so neither is opened.
     """
-    path = Path(path)
-    out = NpzContents()
     try:
-        size = os.path.getsize(path)
+        st = os.stat(path)
     except OSError as exc:
         raise ValueError(f"cannot open: {exc.strerror or exc}") from None
+    if not stat.S_ISREG(st.st_mode):
+        kind = ("a folder" if stat.S_ISDIR(st.st_mode) else "a FIFO" if stat.S_ISFIFO(st.st_mode)
+                else "a device" if stat.S_ISCHR(st.st_mode) or stat.S_ISBLK(st.st_mode) else "a socket"
+                if stat.S_ISSOCK(st.st_mode) else "not a regular file")
+        raise ValueError(f"is {kind}, expected a regular .npz file")
+    return st.st_size
+
+
+def read_npz_members(
+    path: str | os.PathLike[str],
+    max_elements: int | None = None,
+    *,
+    limits: ReadLimits | None = None,
+    keys: tuple[str, ...] | None = None,
+    core_keys: tuple[str, ...] = (),
+) -> NpzContents:
+    """Read the .npy members of the archive at `path` within `limits` (default `DEFAULT_LIMITS`).
+
+    Every member's header is parsed first; then, before any data are decompressed, the declared
+    sizes are checked against the limits: values per member (`max_elements`, default
+    `3 * limits.max_points`), `xyz` rows (`max_points`), the total decompressed bytes, the
+    compression ratio of large members, and the count and bytes of members not in `core_keys`
+    (extras). `keys` (None: all) names the members to read; the others are not decompressed.
+
+    Raises ValueError (with the reason) when the file is not a readable zip archive at all; problems
+    with single members or limits are collected in `NpzContents.problems` ("member 'xyz': ...").
+    """
+    path = Path(path)
+    limits = limits or DEFAULT_LIMITS
+    if max_elements is None:
+        max_elements = 3 * limits.max_points
+    out = NpzContents()
+    size = _regular_file_size(path)
     try:
         zf = zipfile.ZipFile(path)
     except zipfile.BadZipFile as exc:
@@ -111,17 +163,24 @@ def read_npz_members(path: str | os.PathLike[str], max_elements: int = DEFAULT_M
         raise ValueError(f"is not a valid .npz (zip) archive: {type(exc).__name__}: {exc}") from None
     with zf:
         infos = zf.infolist()
+        if len(infos) > limits.max_members:
+            out.problems.append(f"archive holds {len(infos)} members, more than the limit ReadLimits.max_members="
+                                f"{limits.max_members}; refused without reading")
+            return out
         names = [i.filename for i in infos]
         dupes = sorted({n for n in names if names.count(n) > 1})
         if dupes:
             out.problems.append(f"archive holds duplicate members {dupes}")
             return out
+        members: list[_Member] = []
         for info in infos:
             name = info.filename
             if not name.endswith(".npy"):
                 out.non_array_members.append(name)
                 continue
             key = name[: -len(".npy")]
+            if keys is not None and key not in keys:
+                continue
             where = f"member {key!r}"
             if info.compress_type != zipfile.ZIP_STORED:
                 out.compressed = True
@@ -134,40 +193,92 @@ def read_npz_members(path: str | os.PathLike[str], max_elements: int = DEFAULT_M
             try:
                 with zf.open(info) as f:
                     shape, fortran, dtype, hlen = _parse_header(f, key)
-                    count = math.prod(shape)
-                    if count > max_elements:
-                        out.problems.append(
-                            f"{where}: declared shape {shape} ({count} values) exceeds the limit of "
-                            f"{max_elements} values; refused without reading"
-                        )
-                        continue
-                    nbytes = count * dtype.itemsize
-                    if info.file_size != hlen + nbytes:
-                        out.problems.append(
-                            f"{where}: declared shape {shape} {dtype} needs {nbytes} data bytes but the member "
-                            f"holds {info.file_size - hlen} (truncated or corrupt)"
-                        )
-                        continue
-                    buf = bytearray()
-                    while len(buf) < nbytes:
-                        chunk = f.read(min(_CHUNK, nbytes - len(buf)))
-                        if not chunk:
-                            break
-                        buf += chunk
-                    if len(buf) < nbytes:
-                        out.problems.append(f"{where}: truncated data ({len(buf)} of {nbytes} bytes)")
-                        continue
-                    f.read(1)  # reach the end of the member so zipfile checks its CRC
             except (zipfile.BadZipFile, zlib.error, EOFError, OSError, ValueError, RuntimeError,
                     NotImplementedError, OverflowError, MemoryError) as exc:
-                reason = str(exc) or type(exc).__name__
-                if isinstance(exc, ValueError) and not isinstance(exc, zipfile.BadZipFile):
-                    out.problems.append(f"{where}: {reason}")
-                else:
-                    out.problems.append(f"{where}: corrupt or truncated data ({type(exc).__name__}: {reason})")
+                out.problems.append(_reason(where, exc))
                 continue
-            arr = np.frombuffer(buf, dtype=dtype, count=count)
-            arr = arr.reshape(shape[::-1]).T if fortran else arr.reshape(shape)
-            out.arrays[key] = arr
+            m = _Member(info, key, shape, fortran, dtype, hlen)
+            if m.count > max_elements:
+                out.problems.append(
+                    f"{where}: declared shape {shape} ({m.count} values) exceeds the limit of "
+                    f"{max_elements} values; refused without reading"
+                )
+                continue
+            if key == "xyz" and shape and shape[0] > limits.max_points:
+                out.problems.append(
+                    f"{where}: declares {shape[0]} points, more than the limit ReadLimits.max_points="
+                    f"{limits.max_points}; refused without reading"
+                )
+                continue
+            if info.file_size != hlen + m.nbytes:
+                out.problems.append(
+                    f"{where}: declared shape {shape} {dtype} needs {m.nbytes} data bytes but the member "
+                    f"holds {info.file_size - hlen} (truncated or corrupt)"
+                )
+                continue
+            ratio = info.file_size / max(info.compress_size, 1)
+            if info.file_size >= limits.ratio_floor_bytes and ratio > limits.max_ratio:
+                out.problems.append(
+                    f"{where}: expands {info.compress_size} compressed bytes to {info.file_size} (ratio "
+                    f"{ratio:.0f}:1, limit ReadLimits.max_ratio={limits.max_ratio:g} for members of "
+                    f">= {limits.ratio_floor_bytes} bytes); refused without reading"
+                )
+                continue
+            members.append(m)
+        extra_names = [m.key for m in members if m.key not in core_keys] + out.non_array_members
+        if core_keys and len(extra_names) > limits.max_extra_keys:
+            out.problems.append(
+                f"{len(extra_names)} extra keys (beyond {', '.join(core_keys)}), more than the limit "
+                f"ReadLimits.max_extra_keys={limits.max_extra_keys}; refused without reading"
+            )
+        extra_bytes = sum(m.nbytes for m in members if m.key not in core_keys)
+        if core_keys and extra_bytes > limits.max_extra_bytes:
+            out.problems.append(
+                f"extra keys declare {extra_bytes} bytes, more than the limit ReadLimits.max_extra_bytes="
+                f"{limits.max_extra_bytes}; refused without reading"
+            )
+        total = sum(m.nbytes for m in members)
+        if total > limits.max_total_bytes:
+            out.problems.append(
+                f"members declare {total} decompressed bytes in total, more than the limit "
+                f"ReadLimits.max_total_bytes={limits.max_total_bytes}; refused without reading"
+            )
+        if out.problems:
+            return out
+        for m in members:
+            where = f"member {m.key!r}"
+            try:
+                buf = _read_data(zf, m)
+            except (zipfile.BadZipFile, zlib.error, EOFError, OSError, ValueError, RuntimeError,
+                    NotImplementedError, OverflowError, MemoryError) as exc:
+                out.problems.append(_reason(where, exc))
+                continue
+            if len(buf) < m.nbytes:
+                out.problems.append(f"{where}: truncated data ({len(buf)} of {m.nbytes} bytes)")
+                continue
+            arr = np.frombuffer(buf, dtype=m.dtype, count=m.count)
+            arr = arr.reshape(m.shape[::-1]).T if m.fortran else arr.reshape(m.shape)
+            out.arrays[m.key] = arr
     return out
 
+
+def _reason(where: str, exc: BaseException) -> str:
+    reason = str(exc) or type(exc).__name__
+    if isinstance(exc, ValueError) and not isinstance(exc, zipfile.BadZipFile):
+        return f"{where}: {reason}"
+    return f"{where}: corrupt or truncated data ({type(exc).__name__}: {reason})"
+
+
+def _read_data(zf: zipfile.ZipFile, m: _Member) -> bytearray:
+    """The data bytes of member `m` (at most its declared size), read in chunks; the CRC is checked."""
+    with zf.open(m.info) as f:
+        f.read(m.header_len)
+        buf = bytearray()
+        while len(buf) < m.nbytes:
+            chunk = f.read(min(_CHUNK, m.nbytes - len(buf)))
+            if not chunk:
+                break
+            buf += chunk
+        if len(buf) == m.nbytes:
+            f.read(1)  # reach the end of the member so zipfile checks its CRC
+    return buf

@@ -10,7 +10,9 @@ compressed or stored archives, and test-split files holding only `xyz` and `colo
 
 Refused (one FormatError naming the file, listing one message per problem, each naming the key):
 not a zip / truncated / corrupt (CRC) archives, object (pickled) arrays, declared shapes beyond
-`max_points` (checked in the .npy header before any data is read), missing keys, shape mismatches,
+the `loaders.settings.ReadLimits` budget (points, total bytes, compression ratio, extra keys in
+count and bytes; all checked from the zip entries and .npy headers before any data is read),
+FIFOs and devices (never opened), missing keys, shape mismatches,
 NaN/inf, non-integral labels, ids outside the taxonomy (0, NYU40 1-40, tabletop 41-93 without 91),
 colours outside 0-255, and bbox rows inconsistent with the instances.
 
@@ -27,6 +29,7 @@ problems into warnings, `"off"` skips them.
 
 from __future__ import annotations
 
+import dataclasses
 import os
 import warnings
 from collections.abc import Mapping
@@ -37,14 +40,15 @@ from typing import Literal
 
 import numpy as np
 
+from loaders.settings import DEFAULT_LIMITS, ReadLimits
 from loaders.toscene.npz import read_npz_members
 from toolkit.errors import FormatError
 from toolkit.taxonomy import DROPPED_UMBRELLA_ID, SCANNET_TRAIN_IDS, tabletop_ids
 
 LABELLED_KEYS = ("xyz", "color", "semantic_label", "instance_label", "bbox")
 TEST_KEYS = ("xyz", "color")
-#: Default limit on points per file (checked before reading).
-MAX_POINTS = 50_000_000
+#: Default limit on points per file (checked before reading; `loaders.settings.ReadLimits`).
+MAX_POINTS = DEFAULT_LIMITS.max_points
 #: The 18 ScanNet furniture classes that TO_ScanNet boxes (SCANNET_TRAIN_IDS without wall and floor).
 SCANNET_BOX_IDS: tuple[int, ...] = tuple(i for i in SCANNET_TRAIN_IDS if i not in (1, 2))
 
@@ -317,12 +321,20 @@ def read_scene(
     strict: bool = False,
     bbox_check: Literal["error", "warn", "off"] = "error",
     bbox_tolerance: float = 0.005,
-    max_points: int = MAX_POINTS,
+    max_points: int | None = None,
+    limits: ReadLimits | None = None,
 ) -> TosceneScene:
-    """Read and validate one TO-Scene .npz; SceneFormatError (a FormatError) on any problem."""
+    """Read and validate one TO-Scene .npz; SceneFormatError (a FormatError) on any problem.
+
+    `limits` (default `loaders.settings.DEFAULT_LIMITS`) bounds the declared sizes, checked before
+    any data are read; `max_points`, if given, overrides `limits.max_points`.
+    """
     path = Path(path)
+    limits = limits or DEFAULT_LIMITS
+    if max_points is not None:
+        limits = dataclasses.replace(limits, max_points=int(max_points))
     try:
-        contents = read_npz_members(path, max_elements=3 * max_points)
+        contents = read_npz_members(path, limits=limits, core_keys=LABELLED_KEYS)
     except ValueError as exc:
         raise SceneFormatError(path, [str(exc)]) from None
     except Exception as exc:  # last line of defence: never leak a non-Toolkit error for a bad file
