@@ -5,6 +5,30 @@ from __future__ import annotations
 import argparse
 import sys
 
+from scene_gen.dataset.backends import looks_like_ray_address
+
+
+class _RayOption(argparse.Action):
+    """`--ray [ADDRESS]`: an ADDRESS only if it looks like one; any other word goes back to the overrides."""
+
+    def __call__(self, parser, namespace, value, option_string=None):  # noqa: ANN001 - argparse's signature
+        if value is None or looks_like_ray_address(value):
+            namespace.ray = True if value is None else value
+            return
+        namespace.ray = True
+        before = list(getattr(namespace, "overrides", None) or [])
+        namespace.ray_swallowed = (len(before), value)  # where it stood among the overrides
+
+
+def _overrides(args: argparse.Namespace) -> list[str]:
+    """The KEY=VALUE overrides in command-line order, with the one `--ray` would have swallowed put back."""
+    overrides = list(args.overrides)
+    swallowed = getattr(args, "ray_swallowed", None)
+    if swallowed is not None:
+        at, value = swallowed
+        overrides.insert(min(at, len(overrides)), value)
+    return overrides
+
 
 def _run_generate(args: argparse.Namespace) -> int:
     from scene_gen.dataset.config import resolve_generate_config
@@ -15,10 +39,15 @@ def _run_generate(args: argparse.Namespace) -> int:
         raise ConfigError(f"--num-scenes must be >= 1, got {args.num_scenes}")
     if args.workers < 1:
         raise ConfigError(f"--workers must be >= 1, got {args.workers}")
-    cfg = resolve_generate_config(args.preset, args.config, tuple(args.overrides))
+    ray = args.ray
+    if args.ray_address is not None:
+        if not looks_like_ray_address(args.ray_address):
+            raise ConfigError(f"--ray-address {args.ray_address!r} is not a Ray address (auto, host:port or ray://host:port)")
+        ray = args.ray_address
+    cfg = resolve_generate_config(args.preset, args.config, tuple(_overrides(args)))
     summary = generate_dataset(args.out, args.num_scenes, args.seed, cfg, preset=args.preset,
                                overwrite=args.overwrite, progress=None if not args.quiet else False,
-                               workers=args.workers, ray=args.ray)
+                               workers=args.workers, ray=ray)
     if not args.quiet:
         print(summary.table(), file=sys.stderr)
     print(f"wrote {args.out}")
@@ -38,9 +67,12 @@ def register_generate(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--preset", default="vanilla", help="preset name (default vanilla)")
     p.add_argument("--config", default=None, help="YAML file of settings applied over the preset")
     p.add_argument("--workers", type=int, default=1, help="worker processes (default 1); output is the same for any count")
-    p.add_argument("--ray", nargs="?", const=True, default=False, metavar="ADDRESS",
+    p.add_argument("--ray", nargs="?", action=_RayOption, default=False, metavar="ADDRESS",
                    help="run one Ray task per scene: alone, on a local Ray cluster of --workers CPUs; with ADDRESS "
-                   "('auto', 'ray://host:10001') on that cluster, whose workers must share --out (extra `distributed`)")
+                   "('auto', 'host:6379', 'ray://host:10001') on that cluster, whose workers must share --out "
+                   "(extra `distributed`); a word that is not an address stays a KEY=VALUE override")
+    p.add_argument("--ray-address", default=None, metavar="ADDRESS",
+                   help="the Ray cluster to join (implies --ray): 'auto', 'host:port' or 'ray://host:port'")
     p.add_argument("--overwrite", action="store_true", help="delete this run's earlier output in --out first")
     p.add_argument("--quiet", action="store_true", help="no progress bar or summary")
     p.add_argument("overrides", nargs="*", metavar="KEY=VALUE", help="dotted config overrides")

@@ -7,6 +7,7 @@ Every scene's bytes depend only on its job, so the dataset is the same for any b
 
 from __future__ import annotations
 
+import re
 from collections.abc import Callable, Iterator
 
 from toolkit.errors import ConfigError
@@ -14,6 +15,13 @@ from toolkit.extras import require
 
 #: Ray retries a scene whose worker died (crash, OOM kill) this many times; application errors are not retried.
 RAY_TASK_RETRIES = 3
+#: What counts as a Ray address: auto, local, ray://..., host:port (an IPv6 host in brackets).
+RAY_ADDRESS = re.compile(r"^(auto|local|ray://\S+|[A-Za-z0-9][A-Za-z0-9.\-]*:\d{1,5}|\[[0-9A-Fa-f:.]+\]:\d{1,5})$")
+
+
+def looks_like_ray_address(value: str) -> bool:
+    """Whether `value` is a Ray address (`auto`, `host:port`, `ray://host:port`) rather than, say, KEY=VALUE."""
+    return bool(RAY_ADDRESS.match(value))
 
 
 def local_outcomes(run_job: Callable, todo: list, args: tuple, workers: int) -> Iterator:
@@ -68,4 +76,6 @@ def outcomes(run_job: Callable, todo: list, args: tuple, workers: int, ray_addre
         raise ConfigError(f"workers must be >= 1, got {workers}")
     if ray_address is False:
         return local_outcomes(run_job, todo, args, workers)
+    if isinstance(ray_address, str) and not looks_like_ray_address(ray_address):
+        raise ConfigError(f"{ray_address!r} is not a Ray address (auto, host:port or ray://host:port)")
     return ray_outcomes(run_job, todo, args, workers, None if ray_address is True else str(ray_address))
