@@ -89,7 +89,7 @@ def _import(args: argparse.Namespace) -> int:
         settings = ImportSettings(units=args.units, up=args.up, rescale_to_prior=args.rescale, max_faces=args.max_faces)
         summary = import_library(args.src, args.out, layout=args.layout, manifest=args.manifest, name_map=args.name_map,
                                  settings=settings, collision=collision, progress=None if not args.quiet else False,
-                                 unmatched=args.unmatched, license=args.license)
+                                 unmatched=args.unmatched, license=args.license, allow_outside=args.allow_outside)
     print(summary.table())
     if args.verbose:
         for m in summary.matches:
@@ -119,6 +119,8 @@ def register_assets(sub: argparse._SubParsersAction) -> None:
     im.add_argument("--out", required=True, help="library folder to write")
     im.add_argument("--layout", default="auto", choices=["auto", "shapenet", "modelnet", "folders"])
     im.add_argument("--manifest", default=None, help="CSV (path,class) or YAML list giving each file's class")
+    im.add_argument("--allow-outside", action="store_true",
+                    help="let the manifest name files outside SRC (refused by default)")
     im.add_argument("--name-map", default=None, help="YAML: folder/synset name -> TO-Scene class (or skip)")
     im.add_argument("--units", default="m", choices=["m", "cm", "mm", "in", "auto"])
     im.add_argument("--up", default="z", choices=["z", "y"])

@@ -41,6 +41,14 @@ SUPPORTED_SUFFIXES = (".obj", ".glb", ".gltf", ".stl", ".ply", ".off")
 TEXTURE_SUFFIXES = (".obj", ".glb", ".gltf")  # the formats whose UV textures import keeps
 UNIT_SCALES = {"m": 1.0, "cm": 0.01, "mm": 0.001, "in": 0.0254}
 DEFAULT_MAX_FACES = 1_000_000
+#: Coordinates beyond this (in the file's units) are not a real object (and overflow area and volume sums).
+MAX_COORDINATE = 1e9
+#: A mesh thinner than this share of its largest extent is flat: a surface, not an object.
+FLAT_RATIO = 1e-6
+#: An object more than this many times larger or smaller than its class prior gets a units warning.
+UNIT_WARNING_FACTOR = 10.0
+#: The MTL statements that name a file (texture maps); the file name is the statement's last word.
+_MTL_FILE_STATEMENTS = (b"map_", b"bump", b"disp", b"decal", b"refl", b"norm")
 
 
 class MeshRejected(ToolkitError):
@@ -81,6 +89,7 @@ class ImportReport:
     repaired: tuple[str, ...]
     watertight: bool
     faces: int
+    warnings: tuple[str, ...] = ()  # one line each, e.g. a size far off the class prior (units?)
 
 
 def _declared_faces(path: Path) -> int | None:
@@ -104,6 +113,99 @@ def _declared_faces(path: Path) -> int | None:
             if line.strip() == b"end_header":
                 break
     return None
+
+
+def reference_root(path: Path) -> Path:
+    """The folder a mesh's material libraries and textures must stay under: the mesh's own folder, or for
+    ShapeNet's `<model>/models/model_normalized.obj` (textures in `<model>/images/`) the model folder."""
+    parent = path.parent
+    return parent.parent if parent.name == "models" else parent
+
+
+def _check_reference(path: Path, kind: str, name: str) -> Path:
+    """The file `name` (relative to the mesh's folder) names; MeshRejected if it lies outside `reference_root`."""
+    root = reference_root(path).resolve()
+    target = (path.parent / name).resolve()
+    if Path(name).is_absolute() or not target.is_relative_to(root):
+        raise MeshRejected(f"{path}: {kind} {name!r} is outside the mesh's folder (refused)")
+    return target
+
+
+def _named_files(line: bytes) -> list[str]:
+    """Every way a reader may take the file names of a `mtllib` / texture statement: the whole rest of
+    the line and each word of it (option values like `-s 1 1 1` resolve inside the folder, harmlessly)."""
+    words = line.split()[1:]
+    rest = b" ".join(words)
+    names = [rest, *words] if rest else []
+    return [n.decode("utf-8", errors="surrogateescape") for n in names]
+
+
+def check_references(path: Path) -> None:
+    """Refuse a mesh whose material libraries, textures or buffers lie outside its folder (before any is read).
+
+    OBJ: every `mtllib` and, inside each MTL, every texture map. GLTF: every image and buffer `uri` that is
+    not embedded (`data:`). GLB keeps its images inside the file."""
+    suffix = path.suffix.lower()
+    try:
+        if suffix == ".obj":
+            for line in path.read_bytes().splitlines():
+                if not line.lstrip().startswith(b"mtllib"):
+                    continue
+                for name in _named_files(line):
+                    mtl = _check_reference(path, "material library", name)
+                    if not mtl.is_file():
+                        continue
+                    for mline in mtl.read_bytes().splitlines():
+                        words = mline.split()
+                        if words and words[0].lower().startswith(_MTL_FILE_STATEMENTS):
+                            for texture in _named_files(mline):
+                                _check_reference(path, "texture", texture)
+        elif suffix == ".gltf":
+            data = json.loads(path.read_text(encoding="utf-8", errors="replace"))
+            for key in ("images", "buffers"):
+                for item in data.get(key, []) if isinstance(data, dict) else []:
+                    uri = item.get("uri") if isinstance(item, dict) else None
+                    if isinstance(uri, str) and not uri.startswith("data:"):
+                        from urllib.parse import unquote
+
+                        _check_reference(path, "texture" if key == "images" else "buffer", unquote(uri))
+    except (OSError, ValueError):
+        return  # unreadable here: the loader reports it
+
+
+def check_obj_indices(path: Path) -> None:
+    """Refuse an OBJ whose faces use index 0, an index past the last vertex, a negative index that reaches
+    before the first vertex, or a word that is not an index; the message names the line and the index."""
+    try:
+        data = path.read_bytes()
+    except OSError:
+        return
+    vertices = 0
+    total = len(re.findall(rb"^[ \t]*v[ \t]", data, flags=re.M))
+    for lineno, line in enumerate(data.splitlines(), 1):
+        words = line.split()
+        if not words:
+            continue
+        if words[0] == b"v":
+            vertices += 1
+            continue
+        if words[0] != b"f":
+            continue
+        for word in words[1:]:
+            head = word.split(b"/")[0]
+            try:
+                k = int(head)
+            except ValueError:
+                raise MeshRejected(f"{path}: line {lineno}: face index {head.decode(errors='replace')!r} is not an "
+                                   "integer") from None
+            if k == 0:
+                raise MeshRejected(f"{path}: line {lineno}: face index 0 (OBJ vertex indices start at 1)")
+            if k > total:
+                raise MeshRejected(f"{path}: line {lineno}: face index {k} refers to a vertex that does not exist "
+                                   f"(the file has {total})")
+            if k < 0 and -k > vertices:
+                raise MeshRejected(f"{path}: line {lineno}: face index {k} reaches before the first vertex "
+                                   f"(only {vertices} defined above it)")
 
 
 def _declared_textures(path: Path) -> int:
@@ -160,6 +262,9 @@ def _load_geoms(path: Path, max_faces: int) -> list[trimesh.Trimesh]:
     declared = _declared_faces(path)
     if declared is not None and declared > max_faces:
         raise MeshRejected(f"{path}: {declared:,} faces, more than the limit of {max_faces:,}")
+    check_references(path)  # before trimesh reads any material library or texture it names
+    if path.suffix.lower() == ".obj":
+        check_obj_indices(path)
     try:
         loaded = trimesh.load(path, force="scene", process=False)
     except Exception as exc:  # trimesh raises many types for unreadable input
@@ -396,8 +501,14 @@ def import_mesh(
     f = np.asarray(mesh.faces)
     if not np.all(np.isfinite(v)):
         raise MeshRejected(f"{path}: vertices contain NaN or inf")
-    if f.size and (f.min() < 0 or f.max() >= len(v)):
-        raise MeshRejected(f"{path}: faces refer to vertices that do not exist (index {int(f.max())} of {len(v)})")
+    if v.size and np.abs(v).max() > MAX_COORDINATE:
+        raise MeshRejected(f"{path}: coordinates reach {np.abs(v).max():.3g}, beyond {MAX_COORDINATE:.0e} in the "
+                           "file's units: not a real object")
+    if f.size and f.min() < 0:
+        raise MeshRejected(f"{path}: a face uses the negative vertex index {int(f.min())}")
+    if f.size and f.max() >= len(v):
+        raise MeshRejected(f"{path}: a face uses vertex index {int(f.max())}, but the mesh has only {len(v)} "
+                           "vertices (0-based)")
     try:
         if textured is None:
             mesh, repairs = repair(mesh, settings.fill_holes)
@@ -410,7 +521,11 @@ def import_mesh(
         raise MeshRejected(f"{path}: no faces left after removing degenerate ones")
     if np.min(mesh.extents) <= 0 and np.count_nonzero(mesh.extents) < 2:
         raise MeshRejected(f"{path}: the mesh collapses to a line or a point")
+    degenerate = degenerate_reason(mesh, watertight)
+    if degenerate is not None:
+        raise MeshRejected(f"{path}: {degenerate}")
     mesh, scale = normalise(mesh, settings, prior)  # moves vertices only: uv and baked colours stay aligned
+    warnings = () if settings.rescale_to_prior else unit_warnings(path, mesh.extents, prior, settings.units)
     texture = None
     if textured is None:
         rgb = _vertex_rgb(mesh)
@@ -421,4 +536,34 @@ def import_mesh(
         rgb, texture = baked, Texture(uv.astype(np.float32), textured.image)
     asset = MeshAsset(name=name, class_id=class_id, vertices=mesh.vertices, faces=mesh.faces, vertex_colors=rgb,
                       source=f"file:{path}", texture=texture)
-    return asset, ImportReport(scale=scale, repaired=repairs, watertight=watertight, faces=len(mesh.faces))
+    return asset, ImportReport(scale=scale, repaired=repairs, watertight=watertight, faces=len(mesh.faces),
+                               warnings=warnings)
+
+
+def degenerate_reason(mesh: trimesh.Trimesh, watertight: bool | None = None) -> str | None:
+    """Why a repaired mesh cannot be an object (None if it can): fewer than 4 faces, flat (no thickness
+    against its size: FLAT_RATIO), or closed (watertight) but enclosing no volume."""
+    if len(mesh.faces) < 4:
+        return f"only {len(mesh.faces)} face(s): fewer than 4 cannot enclose an object (degenerate)"
+    ext = np.sort(np.asarray(mesh.extents, np.float64))
+    if ext[0] <= FLAT_RATIO * ext[2]:
+        return f"flat: {ext[0]:.3g} thick against {ext[2]:.3g} across (a surface, not an object; degenerate)"
+    closed = bool(mesh.is_watertight) if watertight is None else watertight
+    if closed and abs(float(mesh.volume)) <= FLAT_RATIO * float(np.prod(ext)):
+        return "closed but encloses no volume (degenerate)"
+    return None
+
+
+def unit_warnings(path: Path, extents: np.ndarray, prior: tuple[float, float, float] | None, units: str) -> tuple[str, ...]:
+    """A one-line warning when the imported size is more than UNIT_WARNING_FACTOR off the class prior
+    (a mug in millimetres read as metres is 100 m tall); () without a prior or when it is near."""
+    if prior is None:
+        return ()
+    factor = 1.0 / _scale_for_prior(np.asarray(extents, np.float64), prior)  # > 1: larger than the prior
+    if 1.0 / UNIT_WARNING_FACTOR <= factor <= UNIT_WARNING_FACTOR:
+        return ()
+    size = " x ".join(f"{x:.3g}" for x in extents)
+    how = "larger" if factor > 1 else "smaller"
+    hint = "check the file's units" if units == "auto" else "wrong --units? (--units auto picks m/cm/mm from the class prior)"
+    ratio = factor if factor > 1 else 1.0 / factor
+    return (f"{path}: {size} m is {ratio:.0f}x {how} than its class prior; {hint}",)

@@ -102,6 +102,13 @@ class LibraryWriter:
             scale = report.scale
         extras = ObjectExtras.find(path, self._pieces_in_folder(path.parent)) if self.layout not in ("shapenet", "modelnet") else None
         density, friction = class_physics(cls_name)
+        if extras is not None:
+            folder = path.parent.resolve()
+            for piece in extras.pieces:  # an MJCF/URDF may name any path: only the object's folder is read
+                if not piece.resolve().is_relative_to(folder):
+                    named_by = extras.physics.path.name if extras.physics is not None else "the folder"
+                    raise MeshRejected(f"{rel}: collision mesh {str(piece)!r} named by {named_by} is outside the "
+                                       "object's folder (refused)")
         if extras is not None and extras.pieces:
             raw = load_mesh_file(path, settings.max_faces)
             referenced = np.asarray(raw.vertices)[np.unique(np.asarray(raw.faces))]
@@ -131,6 +138,7 @@ class LibraryWriter:
             "textured": asset.texture is not None,
             "watertight": bool(report.watertight) if report is not None else None,
             "repairs": list(report.repaired) if report is not None else [],
+            "warnings": [w.replace(str(path), rel) for w in report.warnings] if report is not None else [],
             "mass": float(mass), "mass_from": physics.path.name if physics is not None and physics.mass else "density x volume",
             "friction": float(friction), "collision": collision_from.split(" ")[0], "collision_parts": len(parts),
             "collision_pieces": [self.rel(p) for p in extras.pieces] if extras is not None else [],

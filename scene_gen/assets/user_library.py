@@ -26,6 +26,7 @@ A library written by `import_library` (version 2):
 from __future__ import annotations
 
 import csv
+import os
 from collections import Counter, defaultdict
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -63,6 +64,7 @@ class Candidate:
     label: str | None
     object_key: str = ""
     license: str | None = None
+    refused: tuple[str, str] | None = None  # (kind, one-line reason): skip without reading the file
 
 
 @dataclass
@@ -70,6 +72,7 @@ class LibrarySummary:
     """What an import did: counts by class, how names matched, and the skipped files grouped by reason."""
 
     imported: int = 0
+    warnings: list[str] = field(default_factory=list)  # one line each, e.g. a size far off the class prior
     skipped: list[tuple[str, str]] = field(default_factory=list)  # (file, one-line reason)
     skip_kinds: list[str] = field(default_factory=list)  # the reason's kind, parallel to `skipped`
     by_class: Counter = field(default_factory=Counter)
@@ -93,6 +96,9 @@ class LibrarySummary:
                          + " (each name's match is in manifest.json)")
         if self.collision_from:
             lines.append("collision: " + ", ".join(f"{n} {k}" for k, n in sorted(self.collision_from.items())))
+        if self.warnings:
+            lines.append(f"warnings: {len(self.warnings)} (each in manifest.json)")
+            lines += [f"  {w}" for w in self.warnings[:5]] + (["  ..."] if len(self.warnings) > 5 else [])
         if self.skipped:
             lines.append("skipped because:")
             for kind, n in self.reasons().most_common():
@@ -121,10 +127,31 @@ def _mesh_files(src: Path) -> list[Path]:
     return sorted(p for p in src.rglob("*") if p.suffix.lower() in SUPPORTED_SUFFIXES and p.is_file())
 
 
-def discover(src: Path, layout: str, manifest: Path | None = None) -> list[Candidate]:
-    """Every visual mesh file of SRC with the class label its layout gives it (collision pieces excluded)."""
+def shown_name(name: str) -> str:
+    """A file name as the user can read it (and JSON / a terminal can hold): bytes that are not UTF-8
+    shown as \\xNN escapes, control characters escaped."""
+    text = os.fsencode(name).decode("utf-8", errors="backslashreplace")
+    return "".join(ch if ch.isprintable() else repr(ch)[1:-1] for ch in text)
+
+
+def name_problem(name: str) -> str | None:
+    """Why a file name cannot go into a library (None if it can): not UTF-8, or a control character."""
+    try:
+        name.encode("utf-8")
+    except UnicodeEncodeError:
+        return "file name is not valid UTF-8"
+    if any(not ch.isprintable() for ch in name):
+        return "file name has control characters"
+    return None
+
+
+def discover(src: Path, layout: str, manifest: Path | None = None, allow_outside: bool = False) -> list[Candidate]:
+    """Every visual mesh file of SRC with the class label its layout gives it (collision pieces excluded).
+
+    A manifest may name only files under SRC (after following symlinks) unless `allow_outside`; the
+    others come back refused."""
     if manifest is not None:
-        return _from_manifest(src, manifest)
+        return _from_manifest(src, manifest, allow_outside)
     if layout == "auto":
         layout = detect_layout(src)
     if layout == "shapenet":
@@ -147,7 +174,7 @@ def discover(src: Path, layout: str, manifest: Path | None = None) -> list[Candi
     raise ConfigError(f"unknown layout {layout!r}; known: auto, shapenet, modelnet, folders (or give a manifest)")
 
 
-def _from_manifest(src: Path, manifest: Path) -> list[Candidate]:
+def _from_manifest(src: Path, manifest: Path, allow_outside: bool = False) -> list[Candidate]:
     try:
         text = manifest.read_text()
     except OSError as exc:
@@ -163,8 +190,17 @@ def _from_manifest(src: Path, manifest: Path) -> list[Candidate]:
             raise ConfigError(f"{manifest}: not valid YAML ({exc})") from exc
         if not isinstance(rows, list) or not all(isinstance(r, dict) and {"path", "class"} <= set(r) for r in rows):
             raise ConfigError(f"{manifest}: YAML manifest must be a list of {{path: ..., class: ...}} entries")
-    return [Candidate((src / str(r["path"])).resolve(), str(r["class"]), str(r["path"]),
-                      str(r["license"]) if r.get("license") else None) for r in rows]
+    root = src.resolve()
+    out = []
+    for r in rows:
+        given = str(r["path"])
+        path = (src / given).resolve()
+        refused = None
+        if not allow_outside and not path.is_relative_to(root):
+            refused = ("outside SRC", f"{shown_name(given)}: the manifest names a file outside {src} (refused; "
+                       "pass --allow-outside to import it)")
+        out.append(Candidate(path, str(r["class"]), given, str(r["license"]) if r.get("license") else None, refused))
+    return out
 
 
 def load_name_map(path: Path | None) -> dict[str, str | None]:
@@ -256,6 +292,7 @@ def import_library(
     progress: bool | None = None,
     unmatched: str | None = None,
     license: str | None = None,
+    allow_outside: bool = False,
 ) -> LibrarySummary:
     """Import every usable mesh of SRC into the library OUT; unusable files are skipped with a reason.
 
@@ -264,6 +301,9 @@ def import_library(
         categories are mostly furniture, vehicles, ... that do not stand on tables).
     license: the licence of every asset (default: a manifest's `license` column, a LICENSE file of the
     object folder or SRC, else "unknown").
+    allow_outside: let a manifest name files outside SRC (refused by default).
+    A file name that is not UTF-8 is skipped with its reason; the manifest of what was imported is written
+    even when an unexpected error stops the import (no orphaned assets).
     """
     from tqdm import tqdm
 
@@ -275,7 +315,7 @@ def import_library(
         unmatched = "skip" if resolved_layout in ("shapenet", "modelnet") else "distractor"
     if unmatched not in ("distractor", "skip"):
         raise ConfigError(f"unmatched must be distractor or skip, got {unmatched!r}")
-    candidates = discover(src, resolved_layout, Path(manifest) if manifest else None)
+    candidates = discover(src, resolved_layout, Path(manifest) if manifest else None, allow_outside)
     names = load_name_map(Path(name_map) if name_map else None)
     import_settings = _settings_for(resolved_layout, settings or ImportSettings())
     writer = LibraryWriter(out, src, resolved_layout, collision)
@@ -285,31 +325,42 @@ def import_library(
         candidates = [c for c in candidates if c.path.resolve() not in named]  # an MJCF/URDF says: collision
         candidates, dropped = one_mesh_per_object(candidates)
         for c, kept in dropped:
-            summary.skip(writer.rel(c.path), "another visual mesh of the same object",
-                         f"{writer.rel(c.path)}: another visual mesh of object {c.object_key} (kept {kept.path.name})")
-    for cand in tqdm(candidates, desc="assets", unit="mesh", disable=(not progress) if progress is not None else None):
-        rel = writer.rel(cand.path)
-        match = resolve_class(cand.label, resolved_layout, names)
-        cls_name = match.cls
-        if cls_name is None and match.rule == "none" and unmatched == "distractor" and cand.label is not None:
-            match = ClassMatch(match.name, DISTRACTOR_NAME, "unmatched -> distractor")
-            cls_name = DISTRACTOR_NAME
-        if cand.label is not None:
-            summary.matches.append(match)
-        if cls_name is None:
-            why = "skipped by the name map" if match.rule == "map" else "name matches no TO-Scene class"
-            summary.skip(rel, why, f"{rel}: {why} ({cand.label!r})")
-            continue
-        try:
-            record = writer.add(cand.path, cls_name, match, import_settings, license or cand.license)
-        except MeshRejected as exc:
-            summary.skip(rel, reject_kind(str(exc)), str(exc))
-            continue
-        except ToolkitError as exc:  # e.g. units="auto" for a distractor without a size prior
-            summary.skip(rel, "cannot be imported", f"{rel}: {exc}")
-            continue
-        summary.imported += 1
-        summary.by_class[cls_name] += 1
-        summary.collision_from[record["collision"]] += 1
-    writer.finish([{"source": s, "reason": r} for s, r in summary.skipped])
+            shown = shown_name(writer.rel(c.path))
+            summary.skip(shown, "another visual mesh of the same object",
+                         f"{shown}: another visual mesh of object {shown_name(c.object_key)} (kept {shown_name(kept.path.name)})")
+    try:
+        for cand in tqdm(candidates, desc="assets", unit="mesh", disable=(not progress) if progress is not None else None):
+            rel = writer.rel(cand.path)
+            if cand.refused is not None:
+                summary.skip(shown_name(cand.object_key or rel), *cand.refused)
+                continue
+            problem = name_problem(rel)
+            if problem is not None:
+                summary.skip(shown_name(rel), problem, f"{shown_name(rel)}: {problem} (skipped)")
+                continue
+            match = resolve_class(cand.label, resolved_layout, names)
+            cls_name = match.cls
+            if cls_name is None and match.rule == "none" and unmatched == "distractor" and cand.label is not None:
+                match = ClassMatch(match.name, DISTRACTOR_NAME, "unmatched -> distractor")
+                cls_name = DISTRACTOR_NAME
+            if cand.label is not None:
+                summary.matches.append(match)
+            if cls_name is None:
+                why = "skipped by the name map" if match.rule == "map" else "name matches no TO-Scene class"
+                summary.skip(rel, why, f"{rel}: {why} ({cand.label!r})")
+                continue
+            try:
+                record = writer.add(cand.path, cls_name, match, import_settings, license or cand.license)
+            except MeshRejected as exc:
+                summary.skip(rel, reject_kind(str(exc)), str(exc))
+                continue
+            except ToolkitError as exc:  # e.g. units="auto" for a distractor without a size prior
+                summary.skip(rel, "cannot be imported", f"{rel}: {exc}")
+                continue
+            summary.imported += 1
+            summary.by_class[cls_name] += 1
+            summary.collision_from[record["collision"]] += 1
+            summary.warnings += record.get("warnings", [])
+    finally:  # what was imported is listed even if an unexpected error stops the import
+        writer.finish([{"source": s, "reason": r} for s, r in summary.skipped])
     return summary
