@@ -17,7 +17,7 @@ SYSTEM_PKGS := libegl1 libgl1 libosmesa6 libusb-1.0-0 libx11-6 libxrender1
 # pip's complaint about missing local mirror folders of this machine's pip config (harmless)
 PIP_NOISE := is ignored: it is neither a file nor a directory
 
-.PHONY: setup system-deps demo test check-full bench lint clean
+.PHONY: setup system-deps demo test check-full bench lint clean fuzz
 
 setup: $(STAMP)
 
@@ -58,6 +58,9 @@ check-full: setup
 
 bench: setup
 	@for b in benchmarks/bench_*.py; do echo "== $$b"; $(BIN)/python $$b; done
+
+fuzz: setup
+	OMP_NUM_THREADS=1 $(BIN)/python tests/loaders/fuzz_npz.py --count $${FUZZ_COUNT:-1000} --seed $${FUZZ_SEED:-0}
 
 lint: setup
 	$(BIN)/ruff check toolkit scene_gen loaders training tests benchmarks

@@ -34,7 +34,7 @@ from pathlib import Path
 
 from tqdm import tqdm
 
-from loaders.names import NameAllocator, check_inside, sanitise, show, unsafe_reason
+from loaders.names import MAX_NAME_BYTES, NameAllocator, check_inside, sanitise, show, unsafe_reason
 from loaders.ply import read_scene_ply, write_scene_ply
 from loaders.pointcept import is_scene_folder, scene_arrays_from_folder, write_scene_folder
 from loaders.toscene.reader import FormatWarning, SceneFormatError, emit_warnings, read_scene, validate_arrays
@@ -258,7 +258,7 @@ def convert_dataset(
         if dst.suffix in (".npz", ".ply") or (to == "pointcept" and not dst.exists()):
             out = dst
         else:
-            safe = name if unsafe_reason(name, _SUFFIX[to]) is None else sanitise(name, 255 - len(_SUFFIX[to]))
+            safe = name if unsafe_reason(name, _SUFFIX[to]) is None else sanitise(name, MAX_NAME_BYTES - len(_SUFFIX[to]))
             out = check_inside(dst, target_path(dst, safe, to))
             if safe != name:
                 renamed = ((show(src), show(out)),)

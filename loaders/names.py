@@ -16,8 +16,9 @@ from pathlib import Path
 
 from toolkit.errors import OutputError
 
-#: Longest file name (in UTF-8 bytes) most file systems accept.
-MAX_NAME_BYTES = 255
+#: Longest output name (UTF-8 bytes, suffix included): file systems accept 255, and the atomic
+#: writers add a `.tmp-<pid>` suffix to the name while writing.
+MAX_NAME_BYTES = 200
 
 
 def show(text: object) -> str:

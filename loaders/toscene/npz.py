@@ -198,16 +198,16 @@ def read_npz_members(
                 out.problems.append(_reason(where, exc))
                 continue
             m = _Member(info, key, shape, fortran, dtype, hlen)
+            if key == "xyz" and shape and shape[0] > limits.max_points:
+                out.problems.append(
+                    f"{where}: declares {shape[0]} points, which exceeds the limit ReadLimits.max_points="
+                    f"{limits.max_points}; refused without reading"
+                )
+                continue
             if m.count > max_elements:
                 out.problems.append(
                     f"{where}: declared shape {shape} ({m.count} values) exceeds the limit of "
-                    f"{max_elements} values; refused without reading"
-                )
-                continue
-            if key == "xyz" and shape and shape[0] > limits.max_points:
-                out.problems.append(
-                    f"{where}: declares {shape[0]} points, more than the limit ReadLimits.max_points="
-                    f"{limits.max_points}; refused without reading"
+                    f"{max_elements} values (3 x ReadLimits.max_points); refused without reading"
                 )
                 continue
             if info.file_size != hlen + m.nbytes:
