@@ -180,8 +180,22 @@ def check_obj_indices(path: Path) -> None:
         data = path.read_bytes()
     except OSError:
         return
+    head = b"\n" + data
+    total = head.count(b"\nv ") + head.count(b"\nv\t")
+    if re.search(rb"^[ \t]+v[ \t]", data, flags=re.M):  # indented vertex lines: count them exactly
+        total = len(re.findall(rb"^[ \t]*v[ \t]", data, flags=re.M))
+    faces = re.findall(rb"^[ \t]*f[ \t]+([^\r\n]*)", data, flags=re.M)
+    if not faces:
+        return
+    joined = b" ".join(faces)
+    heads = (re.sub(rb"/\S*", b"", joined) if b"/" in joined else joined).split()  # each corner's vertex index
+    try:
+        index = np.array(heads).astype(np.int64)
+        if index.size == 0 or (index.min() >= 1 and index.max() <= total):
+            return  # the common case, checked at numpy speed; otherwise find the line below
+    except (ValueError, OverflowError):
+        pass
     vertices = 0
-    total = len(re.findall(rb"^[ \t]*v[ \t]", data, flags=re.M))
     for lineno, line in enumerate(data.splitlines(), 1):
         words = line.split()
         if not words:
