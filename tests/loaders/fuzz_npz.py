@@ -227,6 +227,8 @@ def make_mutant(rng: np.random.Generator) -> tuple[str, str, bytes]:
         choice = int(rng.integers(6))
         key = "xyz" if choice == 0 or "bbox" not in a else ["semantic_label", "color", "bbox", "instance_label",
                                                             "bbox"][choice - 1]
+        if a[key].size == 0:  # no boxes in this scene: damage the coordinates instead
+            key, choice = "xyz", 0
         v = a[key].astype(np.float64) if choice in (0, 3, 5) else a[key].astype(np.int64)
         idx = int(rng.integers(v.size))
         v.reshape(-1)[idx] = [np.nan, 200, 300, -1.0, -5, 1e20][choice]

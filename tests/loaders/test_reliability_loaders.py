@@ -368,13 +368,18 @@ def test_the_issue_bomb_fifty_million_float64_points_converts_in_little_memory(t
     a = scene_arrays(n=100, k=1)
     p = _bomb(tmp_path / "id0.npz", "xyz", (50_000_000, 3), {k: v for k, v in a.items() if k != "xyz"})
     assert p.stat().st_size < 2_000_000
-    code = ("import resource, sys\nfrom toolkit.cli.main import main\nrc = main(sys.argv[1:])\n"
+    # the convert command alone (the full CLI also registers commands that import torch, ~290 MB)
+    code = ("import argparse, resource, sys\nfrom loaders.cli import register_convert\n"
+            "from toolkit.errors import ToolkitError\n"
+            "p = argparse.ArgumentParser(); register_convert(p.add_subparsers())\n"
+            "a = p.parse_args(sys.argv[1:])\ntry:\n    rc = a.func(a)\n"
+            "except ToolkitError as e:\n    print(e, file=sys.stderr); rc = 2\n"
             "print(rc, resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)")
     res = subprocess.run([sys.executable, "-c", code, "convert", str(p), str(tmp_path / "out"), "--to", "ply"],
                          capture_output=True, text=True, timeout=300, cwd=ROOT)
     rc, rss_kb = res.stdout.split()
     assert rc == "2" and "ReadLimits.max_ratio" in res.stderr and len(res.stderr.strip().splitlines()) == 1
-    assert int(rss_kb) < 300 * 1024  # KiB: far below the 2 GB bound
+    assert int(rss_kb) < 200 * 1024, rss_kb  # KiB: far below the 2 GB bound (the old reader needed 6.7 GB)
     assert not (tmp_path / "out").exists() or not list((tmp_path / "out").rglob("*.ply"))
 
 
