@@ -6,10 +6,29 @@ import argparse
 
 from loaders.convert import FORMATS, convert_dataset
 from loaders.names import show
+from loaders.settings import DEFAULT_LIMITS, ReadLimits
+
+
+def _positive(kind):
+    def parse(text: str):
+        try:
+            value = kind(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+        if not value > 0:
+            raise argparse.ArgumentTypeError(f"expected a number > 0, got {text!r}")
+        return value
+    return parse
 
 
 def run_convert(args: argparse.Namespace) -> int:
-    result = convert_dataset(args.src, args.dst, to=args.to, from_=args.from_, progress=not args.no_progress)
+    limits = ReadLimits(
+        max_points=args.max_points,
+        max_total_bytes=int(args.max_gb * 1024**3),
+        max_ratio=args.max_ratio,
+    )
+    result = convert_dataset(args.src, args.dst, to=args.to, from_=args.from_, progress=not args.no_progress,
+                             limits=limits)
     print(
         f"converted {result.scenes} scene(s) {result.source_format} -> {result.target_format} into "
         f"{show(result.destination)} ({result.copied_meta_files} meta_data file(s) copied"
@@ -30,4 +49,11 @@ def register_convert(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--to", required=True, choices=FORMATS, help="target format")
     p.add_argument("--from", dest="from_", choices=FORMATS, default=None, help="source format (default: detected)")
     p.add_argument("--no-progress", action="store_true", help="hide the progress bar")
+    p.add_argument("--max-points", type=_positive(int), default=DEFAULT_LIMITS.max_points, metavar="N",
+                   help="refuse TO-Scene files declaring more points (ReadLimits.max_points; default %(default)s)")
+    p.add_argument("--max-gb", type=_positive(float), default=DEFAULT_LIMITS.max_total_bytes / 1024**3, metavar="GB",
+                   help="refuse files whose arrays decompress to more (ReadLimits.max_total_bytes; default %(default)s)")
+    p.add_argument("--max-ratio", type=_positive(float), default=DEFAULT_LIMITS.max_ratio, metavar="R",
+                   help="refuse members of >= 32 MiB compressed more than R:1 (ReadLimits.max_ratio; default "
+                        "%(default)s)")
     p.set_defaults(func=run_convert)

@@ -37,6 +37,7 @@ from tqdm import tqdm
 from loaders.names import MAX_NAME_BYTES, NameAllocator, check_inside, sanitise, show, unsafe_reason
 from loaders.ply import read_scene_ply, write_scene_ply
 from loaders.pointcept import is_scene_folder, scene_arrays_from_folder, write_scene_folder
+from loaders.settings import ReadLimits
 from loaders.toscene.reader import FormatWarning, SceneFormatError, emit_warnings, read_scene, validate_arrays
 from toolkit.errors import FormatError
 from toolkit.io import ensure_writable_dir, write_bytes_atomic, write_npz_atomic
@@ -157,13 +158,16 @@ def detect_format(src: str | os.PathLike[str]) -> str:
     raise FormatError(f"{src}: holds scenes of several formats ({', '.join(sorted(kinds))}); choose one with --from")
 
 
-def load_scene(path: str | os.PathLike[str], fmt: str | None = None) -> SceneData:
-    """Read and validate one scene of any format (FormatError naming the file otherwise)."""
+def load_scene(path: str | os.PathLike[str], fmt: str | None = None, limits: ReadLimits | None = None) -> SceneData:
+    """Read and validate one scene of any format (FormatError naming the file otherwise).
+
+    `limits` (default `loaders.settings.DEFAULT_LIMITS`) bounds what a TO-Scene file may declare.
+    """
     path = Path(path)
     check_source(path)
     fmt = _check_format(fmt or detect_format(path), "source")
     if fmt == "toscene":
-        scene = read_scene(path)
+        scene = read_scene(path, limits=limits)
         return SceneData(path.stem, dict(scene.raw), scene.compressed)
     if fmt == "pointcept":
         arrays, compressed = scene_arrays_from_folder(path)
@@ -234,10 +238,11 @@ def plan_outputs(src: Path, dst: Path, items: list[tuple[Path, str, str]]) -> tu
     return out, renamed
 
 
-def convert_scene(src: str | os.PathLike[str], dst: str | os.PathLike[str], to: str, from_: str | None = None) -> Path:
+def convert_scene(src: str | os.PathLike[str], dst: str | os.PathLike[str], to: str, from_: str | None = None,
+                  limits: ReadLimits | None = None) -> Path:
     """Convert one scene; `dst` is the output file (or folder for Pointcept)."""
     _check_format(to, "target")
-    return save_scene(load_scene(src, from_), dst, to)
+    return save_scene(load_scene(src, from_, limits), dst, to)
 
 
 def convert_dataset(
@@ -246,6 +251,7 @@ def convert_dataset(
     to: str,
     from_: str | None = None,
     progress: bool = True,
+    limits: ReadLimits | None = None,
 ) -> ConvertResult:
     """Convert a whole dataset (or one scene) from `src` into `dst` in format `to`."""
     src, dst = Path(src), Path(dst)
@@ -265,7 +271,7 @@ def convert_dataset(
                 warnings.warn(f"{show(src)}: {unsafe_reason(name, _SUFFIX[to])}; written as {show(out)}", NameWarning,
                               stacklevel=2)
         ensure_writable_dir(out.parent)
-        convert_scene(src, out, to, fmt)
+        convert_scene(src, out, to, fmt, limits)
         return ConvertResult(fmt, to, 1, 0, out, renamed)
     if not src.is_dir():
         raise FormatError(f"{show(src)}: no such file or folder")
@@ -290,7 +296,7 @@ def convert_dataset(
         with open(p, "rb") as f:
             write_bytes_atomic(out, f.read())
     for p in tqdm(entries, desc=f"convert {fmt} -> {to}", unit="scene", disable=not progress):
-        scene = load_scene(p, fmt)
+        scene = load_scene(p, fmt, limits)
         out = check_inside(dst, outputs[p])
         if (to == "pointcept" and out.is_file()) or (to != "pointcept" and out.is_dir()):
             raise FormatError(f"{show(out)}: exists and is a {'file' if out.is_file() else 'folder'}; cannot write a {to} scene there")

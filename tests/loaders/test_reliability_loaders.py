@@ -368,13 +368,15 @@ def test_the_issue_bomb_fifty_million_float64_points_converts_in_little_memory(t
     a = scene_arrays(n=100, k=1)
     p = _bomb(tmp_path / "id0.npz", "xyz", (50_000_000, 3), {k: v for k, v in a.items() if k != "xyz"})
     assert p.stat().st_size < 2_000_000
-    # the convert command alone (the full CLI also registers commands that import torch, ~290 MB)
+    # the convert command alone (the full CLI also registers commands that import torch, ~290 MB); peak RSS
+    # from VmHWM, which starts afresh at exec (ru_maxrss may carry the forking parent's RSS)
     code = ("import argparse, resource, sys\nfrom loaders.cli import register_convert\n"
             "from toolkit.errors import ToolkitError\n"
             "p = argparse.ArgumentParser(); register_convert(p.add_subparsers())\n"
             "a = p.parse_args(sys.argv[1:])\ntry:\n    rc = a.func(a)\n"
             "except ToolkitError as e:\n    print(e, file=sys.stderr); rc = 2\n"
-            "print(rc, resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)")
+            "hwm = [l for l in open('/proc/self/status') if l.startswith('VmHWM')]\n"
+            "print(rc, hwm[0].split()[1] if hwm else resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)")
     res = subprocess.run([sys.executable, "-c", code, "convert", str(p), str(tmp_path / "out"), "--to", "ply"],
                          capture_output=True, text=True, timeout=300, cwd=ROOT)
     rc, rss_kb = res.stdout.split()
@@ -391,3 +393,14 @@ def test_errors_are_toolkit_errors_for_every_limit(tmp_path):
         with pytest.raises(ToolkitError, match=str(p)):
             read_scene(p, limits=limits)
     assert load_scene(p).arrays.keys() == a.keys() and npz_bytes(a) == p.read_bytes()
+
+
+def test_cli_limit_options_reach_the_reader(tmp_path):
+    p = write_npz_atomic(tmp_path / "id0.npz", scene_arrays(n=50, k=1))
+    res = _tabletop("convert", str(p), str(tmp_path / "a"), "--to", "ply", "--max-points", "10")
+    assert res.returncode == 2 and len(res.stderr.strip().splitlines()) == 1, res.stderr
+    assert "declares 50 points, which exceeds the limit ReadLimits.max_points=10" in res.stderr
+    res = _tabletop("convert", str(p), str(tmp_path / "b"), "--to", "ply", "--max-gb", "1e-6")
+    assert res.returncode == 2 and "ReadLimits.max_total_bytes=1073" in res.stderr, res.stderr
+    res = _tabletop("convert", str(p), str(tmp_path / "c"), "--to", "ply")
+    assert res.returncode == 0 and (tmp_path / "c" / "id0.ply").is_file(), res.stderr
