@@ -112,12 +112,13 @@ def test_yaw_randomised_size_matches_prior(name):
 
 @pytest.mark.parametrize("name", CLASSES)
 def test_fast_enough(name):
+    # CPU time of this process: other load on the machine does not count
     rng = np.random.default_rng(5)
     P.generate_mesh(name, rng, PRIORS[name])  # warm-up
-    t0 = time.perf_counter()
+    t0 = time.process_time()
     for _ in range(8):
         P.generate_mesh(name, rng, PRIORS[name])
-    assert (time.perf_counter() - t0) / 8 < 0.05
+    assert (time.process_time() - t0) / 8 < 0.05
 
 
 # --------------------------------------------------------------------------

@@ -53,9 +53,9 @@ ELONGATED = {"knife": None, "fork": None, "spoon": None, "saucepan": 0.25}
 @cache
 def _samples(name: str) -> tuple[tuple[trimesh.Trimesh, ...], float]:
     rng = np.random.default_rng(0)
-    t0 = time.perf_counter()
+    t0 = time.process_time()
     meshes = tuple(P.generate_mesh(name, rng, PRIORS[name]) for _ in range(N_STAT))
-    return meshes, (time.perf_counter() - t0) / N_STAT
+    return meshes, (time.process_time() - t0) / N_STAT
 
 
 def _first_hit_z_from_above(mesh: trimesh.Trimesh, x: float, y: float) -> float | None:

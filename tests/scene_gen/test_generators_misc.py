@@ -87,13 +87,14 @@ def test_size_statistic(name):
 
 @pytest.mark.parametrize("name", CLASSES)
 def test_fast_enough(name):
+    # CPU time of this process: other load on the machine does not count
     rng = np.random.default_rng(5)
     best = np.inf
     for _ in range(5):  # best of 5 rounds: robust to other load on the machine
-        t0 = time.perf_counter()
+        t0 = time.process_time()
         for _ in range(4):
             P.generate_mesh(name, rng, PRIORS[name])
-        best = min(best, (time.perf_counter() - t0) / 4)
+        best = min(best, (time.process_time() - t0) / 4)
     assert best < 0.05
 
 
