@@ -325,8 +325,23 @@ def extra_property_names(arrays: Mapping[str, np.ndarray]) -> dict[str, tuple[st
 
 
 def read_scene_ply(path: str | os.PathLike[str]) -> tuple[dict[str, np.ndarray], bool]:
-    """(TO-Scene arrays in their original dtypes and order, compressed flag) of a scene PLY file."""
+    """(TO-Scene arrays in their original dtypes and order, compressed flag) of a scene PLY file.
+
+    FormatError naming the file on any problem (missing elements or properties, bad metadata).
+    """
     path = Path(path)
+    try:
+        return _read_scene_ply(path)
+    except FormatError:
+        raise
+    except (ValueError, TypeError, KeyError, IndexError, AttributeError) as exc:  # a damaged but parsable file
+        raise FormatError(f"{path}: not a readable scene PLY ({type(exc).__name__}: {exc})") from None
+
+
+_BOX_NAMES = ("cx", "cy", "cz", "dx", "dy", "dz", "class_id")
+
+
+def _read_scene_ply(path: Path) -> tuple[dict[str, np.ndarray], bool]:
     elements, comments = read_ply(path)
     meta = None
     for c in comments:
@@ -356,7 +371,10 @@ def read_scene_ply(path: str | os.PathLike[str]) -> tuple[dict[str, np.ndarray],
     known = {"x", "y", "z", "red", "green", "blue", "alpha", "label", "instance", "nx", "ny", "nz"}
     if "bbox" in elements:
         b = elements["bbox"]
-        arrays["bbox"] = np.stack([b[n] for n in ("cx", "cy", "cz", "dx", "dy", "dz", "class_id")], axis=1)
+        missing = [n for n in _BOX_NAMES if n not in (b.dtype.names or ())]
+        if missing:
+            raise FormatError(f"{path}: bbox property {missing[0]!r} is missing")
+        arrays["bbox"] = np.stack([b[n] for n in _BOX_NAMES], axis=1)
     if meta is None:
         out = {"xyz": arrays["xyz"].astype(np.float32), "color": arrays["color"].astype(np.uint8)}
         if "semantic_label" in arrays:

@@ -404,3 +404,15 @@ def test_cli_limit_options_reach_the_reader(tmp_path):
     assert res.returncode == 2 and "ReadLimits.max_total_bytes=1073" in res.stderr, res.stderr
     res = _tabletop("convert", str(p), str(tmp_path / "c"), "--to", "ply")
     assert res.returncode == 0 and (tmp_path / "c" / "id0.ply").is_file(), res.stderr
+
+
+def test_scene_ply_with_a_damaged_bbox_element_is_a_format_error(tmp_path):
+    """Found by `make fuzz` (seed 7): a header byte change renamed a bbox property -> ValueError traceback."""
+    p = write_scene_ply(tmp_path / "s.ply", scene_arrays(n=100, k=2))
+    data = p.read_bytes()
+    p.write_bytes(data.replace(b"property float cx\n", b"property float qx\n", 1))
+    with pytest.raises(FormatError, match=r"s\.ply: bbox property 'cx' is missing"):
+        read_scene_ply(p)
+    p.write_bytes(data.replace(b"property uchar red\n", b"property uchar rex\n", 1))
+    with pytest.raises(FormatError, match=r"s\.ply"):  # colour gone but the toscene comment wants it
+        read_scene_ply(p)
