@@ -4,7 +4,8 @@
         [--out runs/grasp_pred] [--gripper-opt KEY=VALUE ...]
 
 Steps, each through the `tabletop` command line (single-threaded):
-  1. `tabletop segment --model MODEL` of the dataset's scenes (the first --scenes by scene id)
+  1. `tabletop segment --model MODEL` of the dataset's scenes (the first --scenes by scene id; kept in
+     OUT/pred, so a rerun into the same OUT with another gripper reuses them)
   2. `tabletop grasp validate --dataset DIR` with ground-truth instances, then with `--instances` the
      predicted ones (the best planned grasp per graspable object, MuJoCo trial)
   3. prints both success rates and their ratio (issue 17's target: predicted >= 0.70 x ground truth)
@@ -55,7 +56,8 @@ def main(argv: list[str] | None = None) -> int:
         if not link.exists():
             link.symlink_to(c)
     grip = ["--gripper-opt", *a.gripper_opt] if a.gripper_opt else []
-    tabletop("segment", "--model", a.model, str(inputs), "--out", str(out / "pred"), "--device", "cpu")
+    if not (out / "pred" / "segment.json").is_file():  # a rerun (another gripper) reuses the predictions
+        tabletop("segment", "--model", a.model, str(inputs), "--out", str(out / "pred"), "--device", "cpu")
     tabletop("grasp", "validate", "--dataset", str(a.dataset), "--scenes", str(a.scenes), *grip,
              "--out", str(out / "gt.json"))
     tabletop("grasp", "validate", "--dataset", str(a.dataset), "--scenes", str(a.scenes), *grip,
