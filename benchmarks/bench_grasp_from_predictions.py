@@ -1,7 +1,7 @@
 """Grasp success from predicted instances against ground-truth instances, same gripper, same scenes.
 
     python benchmarks/bench_grasp_from_predictions.py --dataset DIR --model default [--scenes 50]
-        [--out runs/grasp_pred] [--gripper-opt KEY=VALUE ...]
+        [--out runs/grasp_pred] [--gripper-opt KEY=VALUE ...] [--segment-args "--method dual"]
 
 Steps, each through the `tabletop` command line (single-threaded):
   1. `tabletop segment --model MODEL` of the dataset's scenes (the first --scenes by scene id; kept in
@@ -46,6 +46,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--scenes", type=int, default=50)
     ap.add_argument("--out", type=Path, default=Path("runs/grasp_pred"))
     ap.add_argument("--gripper-opt", nargs="*", default=[])
+    ap.add_argument("--segment-args", default="", help="extra `tabletop segment` options, e.g. '--method dual --class-agnostic'")
     a = ap.parse_args(argv)
     out = a.out.resolve()
     clouds = sorted(a.dataset.resolve().glob("TO-*/*/id*.npz"), key=lambda p: int(p.stem.removeprefix("id")))[: a.scenes]
@@ -57,7 +58,8 @@ def main(argv: list[str] | None = None) -> int:
             link.symlink_to(c)
     grip = ["--gripper-opt", *a.gripper_opt] if a.gripper_opt else []
     if not (out / "pred" / "segment.json").is_file():  # a rerun (another gripper) reuses the predictions
-        tabletop("segment", "--model", a.model, str(inputs), "--out", str(out / "pred"), "--device", "cpu")
+        tabletop("segment", "--model", a.model, str(inputs), "--out", str(out / "pred"), "--device", "cpu",
+                 *a.segment_args.split())
     tabletop("grasp", "validate", "--dataset", str(a.dataset), "--scenes", str(a.scenes), *grip,
              "--out", str(out / "gt.json"))
     tabletop("grasp", "validate", "--dataset", str(a.dataset), "--scenes", str(a.scenes), *grip,
