@@ -46,7 +46,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--chunks", type=int, default=6)
     ap.add_argument("--scenes-per-chunk", type=int, default=50)
     ap.add_argument("--test-scenes", type=int, default=30)
-    ap.add_argument("--epochs", type=int, default=15)
+    ap.add_argument("--epochs", type=int, default=14)
     ap.add_argument("--label-map", default=None, help="train with this label map instead of the recipe's")
     ap.add_argument("generate_overrides", nargs="*", help="extra `tabletop generate` settings, e.g. scene.room=true")
     a = ap.parse_args(argv)

@@ -1,9 +1,11 @@
-# The CPU recipe that learns (docs/training.md): about 1 hour of training on one core of a 2-core machine.
-# Differences from cpu.yaml, each measured in docs/training.md: crops of 8k points centred on a random
-# object (cpu.yaml's random 12k crops were 84 % background and 13 % held no object) and an
+# The CPU recipe that learns (docs/training.md): about 1 hour of training on one core of a 2-core machine;
+# the shipped `default` model (training/models_zoo/default.md) is this file on 300 generated scenes.
+# Differences from cpu.yaml, each measured in docs/training.md: crops of 8k points, half of them centred on a
+# random object (cpu.yaml's random 12k crops were 84 % background and 13 % held no object; 90 % object-centred
+# crops made a model trained on scenes with rooms take the floor and furniture for objects) and an
 # inverse-square-root class-frequency weighted cross-entropy (unweighted, small classes were never learnt),
 # and AdamW (SGD 0.05 had learnt only the class prior after 2 epochs: val mIoU 0.025).
-#   tabletop generate --out data/van --preset vanilla --num-scenes 350 --seed 101 \
+#   tabletop generate --out data/van --preset vanilla --num-scenes 300 --seed 101 \
 #       sensor.width=424 sensor.height=240 sensor.num_views=6 physics.collision=convex
 #   tabletop train --config training/configs/cpu_vanilla.yaml data.train=[data/van] data.val=[data/van] --out runs/van
 data:
@@ -14,7 +16,7 @@ data:
   voxel_size: 0.01
   max_points: 8000
   crop: object
-  crop_object_share: 0.9
+  crop_object_share: 0.5
   augment: true
   num_workers: 0
   val_max_scenes: 12
@@ -35,10 +37,10 @@ optim:
   name: adamw
   lr: 0.002
   weight_decay: 0.01
-  milestones: [8, 11]
+  milestones: [11, 13]
   gamma: 0.2
 train:
-  epochs: 12
+  epochs: 14
   val_every: 2
   batch_size: 2
   seed: 0
