@@ -293,11 +293,12 @@ def validate_arrays(
         elif not _is_integral(bbox[:, 6]):
             problems.append("'bbox': non-integral class ids in column 6")
         else:
-            cls = bbox[:, 6].astype(np.int64)
-            okc = (cls >= 0) & (cls <= 93)
-            okc[okc] = _ALLOWED[cls[okc]]
+            raw = bbox[:, 6].astype(np.float64)
+            okc = (raw >= 0) & (raw <= 93)  # judged before the cast: 1e20 must not wrap to int64's minimum
+            okc[okc] = _ALLOWED[raw[okc].astype(np.int64)]
             if not okc.all():
-                problems.append(f"'bbox': class ids {np.unique(cls[~okc])[:10].tolist()} outside the taxonomy")
+                bad = [int(v) if abs(v) < 2**53 else float(v) for v in np.unique(raw[~okc])[:10]]
+                problems.append(f"'bbox': class ids {bad} outside the taxonomy")
             else:
                 box_ok = True
     if sem_ok and inst_ok and box_ok and bbox_check != "off" and n is not None and not problems:

@@ -416,3 +416,21 @@ def test_scene_ply_with_a_damaged_bbox_element_is_a_format_error(tmp_path):
     p.write_bytes(data.replace(b"property uchar red\n", b"property uchar rex\n", 1))
     with pytest.raises(FormatError, match=r"s\.ply"):  # colour gone but the toscene comment wants it
         read_scene_ply(p)
+
+
+def test_absurd_bbox_class_ids_are_reported_as_given_not_wrapped(tmp_path):
+    """Issue 21 finding 8: a bbox class id of 1e20 printed as -9223372036854775808 (the int64 cast wrapped)."""
+    from loaders.toscene.reader import read_scene
+    from toolkit.errors import FormatError
+
+    n = 50
+    rng = np.random.default_rng(0)
+    arrays = dict(xyz=rng.random((n, 3)).astype(np.float32), color=np.full((n, 3), 100, np.uint8),
+                  semantic_label=np.full(n, 41, np.int32), instance_label=np.ones(n, np.int32))
+    for value, shown in ((1e20, "1e+20"), (-3.0, "-3"), (91.0, "91")):
+        path = tmp_path / f"s{shown}.npz"
+        np.savez(path, **arrays, bbox=np.array([[0.5, 0.5, 0.5, 1, 1, 1, value]], np.float64))
+        with pytest.raises(FormatError) as exc:
+            read_scene(path)
+        assert f"class ids [{shown}] outside the taxonomy" in str(exc.value)
+        assert "9223372036854775808" not in str(exc.value)
