@@ -1,6 +1,6 @@
 # tabletop-toolkit: set up, demo, tests, benchmarks. Every target sets up what it needs first.
 #   make demo        set up + generate a small TO-Scene dataset on built-in defaults (out/demo)
-#   make test        set up + run the test suite (about 10 minutes on 2 cores)
+#   make test        set up + run the test suite (about 15 minutes on 2 cores)
 #   make check-full  set up + the slow checks too
 #   make bench       set up + run every benchmark in benchmarks/
 
