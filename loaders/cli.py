@@ -7,18 +7,7 @@ import argparse
 from loaders.convert import FORMATS, convert_dataset
 from loaders.names import show
 from loaders.settings import DEFAULT_LIMITS, ReadLimits
-
-
-def _positive(kind):
-    def parse(text: str):
-        try:
-            value = kind(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
-        if not value > 0:
-            raise argparse.ArgumentTypeError(f"expected a number > 0, got {text!r}")
-        return value
-    return parse
+from toolkit.cli.args import positive
 
 
 def run_convert(args: argparse.Namespace) -> int:
@@ -49,11 +38,11 @@ def register_convert(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--to", required=True, choices=FORMATS, help="target format")
     p.add_argument("--from", dest="from_", choices=FORMATS, default=None, help="source format (default: detected)")
     p.add_argument("--no-progress", action="store_true", help="hide the progress bar")
-    p.add_argument("--max-points", type=_positive(int), default=DEFAULT_LIMITS.max_points, metavar="N",
+    p.add_argument("--max-points", type=positive(int), default=DEFAULT_LIMITS.max_points, metavar="N",
                    help="refuse TO-Scene files declaring more points (ReadLimits.max_points; default %(default)s)")
-    p.add_argument("--max-gb", type=_positive(float), default=DEFAULT_LIMITS.max_total_bytes / 1024**3, metavar="GB",
+    p.add_argument("--max-gb", type=positive(float), default=DEFAULT_LIMITS.max_total_bytes / 1024**3, metavar="GB",
                    help="refuse files whose arrays decompress to more (ReadLimits.max_total_bytes; default %(default)s)")
-    p.add_argument("--max-ratio", type=_positive(float), default=DEFAULT_LIMITS.max_ratio, metavar="R",
+    p.add_argument("--max-ratio", type=positive(float), default=DEFAULT_LIMITS.max_ratio, metavar="R",
                    help="refuse members of >= 32 MiB compressed more than R:1 (ReadLimits.max_ratio; default "
                         "%(default)s)")
     p.set_defaults(func=run_convert)

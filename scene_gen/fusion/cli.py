@@ -22,6 +22,7 @@ import numpy as np
 
 from scene_gen.fusion.frames import FrameSet
 from scene_gen.fusion.tsdf import FusedPoints, TsdfFuser, TsdfSettings
+from toolkit.cli.args import positive
 from toolkit.errors import ConfigError, FormatError, OutputError
 
 
@@ -102,20 +103,6 @@ def _check_output(path: Path, suffix: str, option: str) -> None:
         raise OutputError(f"{option} {path}: cannot write under {parent} (not a writable folder)")
 
 
-def _positive(kind):
-    def parse(text: str):
-        try:
-            value = kind(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"expected a {kind.__name__}, got {text!r}") from None
-        if not value > 0:
-            raise argparse.ArgumentTypeError(f"expected a value > 0, got {text!r}")
-        return value
-
-    parse.__name__ = kind.__name__
-    return parse
-
-
 def run_fuse(args: argparse.Namespace) -> int:
     from loaders.ply import write_scene_ply
     from scene_gen.fusion.frames import read_frames
@@ -171,19 +158,19 @@ def register_fuse(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--intrinsics", default=None, metavar="JSON|fr1|fr2|fr3",
                    help="intrinsics: a JSON file {fx, fy, cx, cy[, width, height]} (or Open3D's camera_intrinsic.json "
                    "format), or a TUM Freiburg calibration fr1|fr2|fr3 (default: the layout's)")
-    p.add_argument("--depth-scale", type=_positive(float), default=None, metavar="S",
+    p.add_argument("--depth-scale", type=positive(float), default=None, metavar="S",
                    help="depth PNG units per metre (default: the layout's: frames.json, TUM 5000, Redwood 1000)")
-    p.add_argument("--voxel", type=_positive(float), default=0.004, help="voxel size in metres (default 0.004)")
-    p.add_argument("--trunc-voxels", type=_positive(float), default=2.0,
+    p.add_argument("--voxel", type=positive(float), default=0.004, help="voxel size in metres (default 0.004)")
+    p.add_argument("--trunc-voxels", type=positive(float), default=2.0,
                    help="truncation distance in voxels (default 2)")
-    p.add_argument("--depth-max", type=_positive(float), default=3.0,
+    p.add_argument("--depth-max", type=positive(float), default=3.0,
                    help="ignore depth beyond this many metres (default 3.0)")
-    p.add_argument("--min-views", type=_positive(int), default=1,
+    p.add_argument("--min-views", type=positive(int), default=1,
                    help="keep surface points seen by at least this many frames (default 1)")
     p.add_argument("--device", default="CPU:0", help="Open3D device, CPU:0 or CUDA:0 (default CPU:0)")
     p.add_argument("--ply", default=None, metavar="FILE.ply", help="also write the points as a PLY file")
-    p.add_argument("--every", type=_positive(int), default=1, metavar="N", help="use every N-th frame (default 1)")
-    p.add_argument("--max-frames", type=_positive(int), default=None, metavar="N",
+    p.add_argument("--every", type=positive(int), default=1, metavar="N", help="use every N-th frame (default 1)")
+    p.add_argument("--max-frames", type=positive(int), default=None, metavar="N",
                    help="use at most N frames (after --every)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=run_fuse)
