@@ -69,13 +69,15 @@ def describe_os_error(exc: OSError) -> str:
 
 def guarded_call(func: Callable[[], int], label: str, debug: bool = False) -> int:
     """Run `func` under the one rule of the module docstring; returns the exit status."""
-    try:
-        return int(func() or 0)
-    except ToolkitError as exc:
+
+    def fail(message: str, status: int) -> int:
         if debug:
             traceback.print_exc()
-        print(f"{label}: error: {_one_line(exc)}", file=sys.stderr)
-        return EXIT_USAGE
+        print(f"{label}: {message}", file=sys.stderr)
+        return status
+
+    try:
+        return int(func() or 0)
     except KeyboardInterrupt:
         print(f"{label}: interrupted", file=sys.stderr)
         return 130
@@ -83,21 +85,14 @@ def guarded_call(func: Callable[[], int], label: str, debug: bool = False) -> in
         with contextlib.suppress(OSError):
             os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 141
+    except ToolkitError as exc:
+        return fail(f"error: {_one_line(exc)}", EXIT_USAGE)
     except OSError as exc:
-        if debug:
-            traceback.print_exc()
-        print(f"{label}: error: {describe_os_error(exc)}", file=sys.stderr)
-        return EXIT_USAGE
+        return fail(f"error: {describe_os_error(exc)}", EXIT_USAGE)
     except MemoryError:
-        if debug:
-            traceback.print_exc()
-        print(f"{label}: error: out of memory (the input is too large for this machine)", file=sys.stderr)
-        return EXIT_USAGE
+        return fail("error: out of memory (the input is too large for this machine)", EXIT_USAGE)
     except Exception as exc:  # noqa: BLE001 - the top-level guard: a bug is one line, never a bare traceback
-        if debug:
-            traceback.print_exc()
-        print(f"{label}: internal error: {_one_line(f'{type(exc).__name__}: {exc}')} ({DEBUG_HINT})", file=sys.stderr)
-        return EXIT_INTERNAL
+        return fail(f"internal error: {_one_line(f'{type(exc).__name__}: {exc}')} ({DEBUG_HINT})", EXIT_INTERNAL)
 
 
 def _builtin_commands() -> dict[str, object]:
