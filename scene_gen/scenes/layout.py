@@ -171,11 +171,17 @@ def cached_stable_rest_poses(asset: MeshAsset) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _disk_rest_poses(asset: MeshAsset) -> tuple[np.ndarray, np.ndarray]:
+    """The shipped entry of the default pool, else the disk cache's, else computed (and stored)."""
     from scene_gen.assets.collision import mesh_digest
+    from scene_gen.assets.pool_cache import shipped_rest_poses
     from toolkit.errors import ToolkitError
     from toolkit.io import write_npz_atomic
 
-    path = rest_pose_cache_dir() / f"{mesh_digest(asset.vertices, asset.faces)}.v{REST_POSE_CACHE_FORMAT}.npz"
+    digest = mesh_digest(asset.vertices, asset.faces)
+    shipped = shipped_rest_poses(digest)
+    if shipped is not None:
+        return shipped
+    path = rest_pose_cache_dir() / f"{digest}.v{REST_POSE_CACHE_FORMAT}.npz"
     try:
         with np.load(path) as z:
             poses, probs = np.array(z["poses"], np.float64), np.array(z["probs"], np.float64)
@@ -183,11 +189,6 @@ def _disk_rest_poses(asset: MeshAsset) -> tuple[np.ndarray, np.ndarray]:
             return poses, probs
     except (OSError, KeyError, ValueError, EOFError):
         pass  # absent or damaged: compute it again
-    from scene_gen.assets.pool_cache import shipped_rest_poses
-
-    shipped = shipped_rest_poses(mesh_digest(asset.vertices, asset.faces))  # the default pool's
-    if shipped is not None:
-        return shipped
     poses, probs = stable_rest_poses(asset)
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
