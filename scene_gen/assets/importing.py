@@ -140,17 +140,16 @@ def _named_files(line: bytes) -> list[str]:
     return [n.decode("utf-8", errors="surrogateescape") for n in names]
 
 
-def check_references(path: Path) -> None:
+def check_references(path: Path, data: bytes | None = None) -> None:
     """Refuse a mesh whose material libraries, textures or buffers lie outside its folder (before any is read).
 
     OBJ: every `mtllib` and, inside each MTL, every texture map. GLTF: every image and buffer `uri` that is
-    not embedded (`data:`). GLB keeps its images inside the file."""
+    not embedded (`data:`). GLB keeps its images inside the file. `data`: the file's bytes, if already read."""
     suffix = path.suffix.lower()
     try:
         if suffix == ".obj":
-            for line in path.read_bytes().splitlines():
-                if not line.lstrip().startswith(b"mtllib"):
-                    continue
+            data = path.read_bytes() if data is None else data
+            for line in re.findall(rb"^[ \t]*mtllib[^\r\n]*", data, flags=re.M):  # not a Python loop over every line
                 for name in _named_files(line):
                     mtl = _check_reference(path, "material library", name)
                     if not mtl.is_file():
@@ -173,13 +172,15 @@ def check_references(path: Path) -> None:
         return  # unreadable here: the loader reports it
 
 
-def check_obj_indices(path: Path) -> None:
+def check_obj_indices(path: Path, data: bytes | None = None) -> None:
     """Refuse an OBJ whose faces use index 0, an index past the last vertex, a negative index that reaches
-    before the first vertex, or a word that is not an index; the message names the line and the index."""
-    try:
-        data = path.read_bytes()
-    except OSError:
-        return
+    before the first vertex, or a word that is not an index; the message names the line and the index.
+    `data`: the file's bytes, if already read."""
+    if data is None:
+        try:
+            data = path.read_bytes()
+        except OSError:
+            return
     head = b"\n" + data
     total = head.count(b"\nv ") + head.count(b"\nv\t")
     if re.search(rb"^[ \t]+v[ \t]", data, flags=re.M):  # indented vertex lines: count them exactly
@@ -276,9 +277,15 @@ def _load_geoms(path: Path, max_faces: int) -> list[trimesh.Trimesh]:
     declared = _declared_faces(path)
     if declared is not None and declared > max_faces:
         raise MeshRejected(f"{path}: {declared:,} faces, more than the limit of {max_faces:,}")
-    check_references(path)  # before trimesh reads any material library or texture it names
+    obj_bytes = None
     if path.suffix.lower() == ".obj":
-        check_obj_indices(path)
+        try:
+            obj_bytes = path.read_bytes()  # read once for both checks
+        except OSError as exc:
+            raise MeshRejected(f"{path}: cannot read ({exc.strerror or exc})") from None
+    check_references(path, obj_bytes)  # before trimesh reads any material library or texture it names
+    if obj_bytes is not None:
+        check_obj_indices(path, obj_bytes)
     try:
         loaded = trimesh.load(path, force="scene", process=False)
     except Exception as exc:  # trimesh raises many types for unreadable input
