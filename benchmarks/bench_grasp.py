@@ -23,11 +23,11 @@ from collections import Counter
 import numpy as np
 import trimesh
 
+from scene_gen.grasping.frames import grasp_pose
+from scene_gen.grasping.gripper import ParallelJawGripper, measure_gripper
+from scene_gen.grasping.trial import TrialSettings, run_trial
+from scene_gen.grasping.world import GraspWorld, RigidObject, build_sim
 from toolkit.config import load_config
-from toolkit.grasp.frames import grasp_pose
-from toolkit.grasp.gripper import ParallelJawGripper, measure_gripper
-from toolkit.grasp.trial import TrialSettings, run_trial
-from toolkit.grasp.world import GraspWorld, RigidObject, build_sim
 
 DOWN = (0.0, 0.0, -1.0)
 
@@ -70,9 +70,9 @@ def bench_single(n: int, settings: TrialSettings, gripper, geo) -> None:
 def bench_clutter(scenes: int, seed: int, collision: str, settings: TrialSettings, gripper, geo,
                   preset: str = "vanilla") -> None:
     from scene_gen.dataset.config import resolve_generate_config
+    from scene_gen.grasping.planner import PlannerSettings, plan_scene
     from scene_gen.grasping.scene_model import scene_world
     from scene_gen.scenes.build import build_scene
-    from toolkit.grasp.planner import PlannerSettings, plan_scene
     from toolkit.seeding import derive_seed
 
     # objects a Franka-like hand can lift, so that most trials run the whole protocol

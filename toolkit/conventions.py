@@ -28,7 +28,7 @@ Grasps
       the tool centre point midway between the pads' contact surfaces, +z the approach direction (palm to
       fingertips), +x the closing axis (the pads face each other along x), +y = z x x. Turning it by pi
       about z swaps the fingers. Other conventions convert by a fixed right-multiplied rotation
-      (`toolkit.grasp.frames.T_theirs_from_ours`).
+      (`scene_gen.grasping.frames.T_theirs_from_ours`).
 
 Seeds
     * Every random choice is drawn from a `numpy.random.Generator` derived from an explicit seed

@@ -7,7 +7,7 @@
     tabletop grasp validate --dataset DIR [--instances PRED_DIR] [--scenes N] [--classes graspable] [--out R.json]
 
 Grippers: the parametric parallel jaw (`--gripper-opt max_opening=0.1 force_limit=40 ...`) or any MJCF
-gripper through its spec file (`--gripper SPEC.yaml`, see toolkit/grasp/mjcf_gripper.py). Planner and
+gripper through its spec file (`--gripper SPEC.yaml`, see scene_gen/grasping/mjcf_gripper.py). Planner and
 trial settings take KEY=VALUE overrides (`--planner antipodal=false`, `--trial lift_height=0.1
 sim.timestep=0.001`). Results: JSON (summary + one row per grasp) and CSV beside it; the summary table
 goes to stdout. Results are the same for any `--workers` and a given `--seed`.
@@ -29,9 +29,9 @@ GRIPPER_HELP = "gripper spec file (YAML/JSON) of an MJCF gripper; default: the p
 
 
 def _gripper(args):
+    from scene_gen.grasping.gripper import ParallelJawGripper, measure_gripper
+    from scene_gen.grasping.mjcf_gripper import load_gripper_spec
     from toolkit.config import load_config
-    from toolkit.grasp.gripper import ParallelJawGripper, measure_gripper
-    from toolkit.grasp.mjcf_gripper import load_gripper_spec
 
     if args.gripper:
         if args.gripper_opt:
@@ -45,16 +45,16 @@ def _gripper(args):
 
 
 def _planner(args):
+    from scene_gen.grasping.planner import PlannerSettings
     from toolkit.config import load_config
-    from toolkit.grasp.planner import PlannerSettings
 
     over = list(args.planner) + [f"seed={args.seed}"]
     return load_config(PlannerSettings, overrides=over)
 
 
 def _trial(args):
+    from scene_gen.grasping.trial import TrialSettings
     from toolkit.config import load_config
-    from toolkit.grasp.trial import TrialSettings
 
     over = list(args.trial)
     if getattr(args, "shake", False):
@@ -133,7 +133,7 @@ def plan_record(planned, gripper_name: str, settings, top: int) -> dict:
         })
     return {"format": "tabletop.grasp_plan", "version": 1, "scene": planned.files.scene_id,
             "instances": "ground_truth" if planned.ground_truth else "predicted", "gripper": gripper_name,
-            "frame": "world; grasp frame: TCP origin, +z approach, +x closing (toolkit.grasp.frames)",
+            "frame": "world; grasp frame: TCP origin, +z approach, +x closing (scene_gen.grasping.frames)",
             "planner": config_to_dict(settings), "objects": objects}
 
 
@@ -188,8 +188,8 @@ def read_grasps(path: str | Path):
     """Grasps from a file: (M, 4, 4) poses (.npy) -> (poses, None); a plan .json -> (poses, instance ids)."""
     import numpy as np
 
+    from scene_gen.grasping.frames import check_grasp_poses
     from toolkit.errors import FormatError
-    from toolkit.grasp.frames import check_grasp_poses
 
     path = Path(path)
     if path.suffix.lower() == ".npy":
@@ -220,7 +220,7 @@ def read_grasps(path: str | Path):
 
 
 def _print_report(record: dict, seconds: float, n: int, workers: int) -> None:
-    from toolkit.grasp.validate import Summary
+    from scene_gen.grasping.validate import Summary
 
     s = record["summary"]
     summary = Summary(s["total"], s["reasons"], s["success_rate"], s["groups"])
@@ -234,8 +234,14 @@ def _run_validate(args: argparse.Namespace) -> int:
 
     import numpy as np
 
+    from scene_gen.grasping.validate import (
+        GraspTask,
+        ValidationJob,
+        results_record,
+        validate,
+        write_results_csv,
+    )
     from toolkit.errors import ConfigError
-    from toolkit.grasp.validate import GraspTask, ValidationJob, results_record, validate, write_results_csv
     from toolkit.io import write_json_atomic
 
     _check_workers(args)

@@ -1,7 +1,7 @@
 """Plan and validate grasps on generated scenes: per scene, and over a whole dataset.
 
 `scene_jobs` plans grasps for every object of a scene from its fused cloud (ground-truth instance
-labels, or predicted ones) and makes a `toolkit.grasp.validate.ValidationJob` of the best `top`
+labels, or predicted ones) and makes a `scene_gen.grasping.validate.ValidationJob` of the best `top`
 candidates per object. `evaluate_dataset` does it for every scene of a dataset root and returns the
 per-class summary that `tabletop grasp validate --dataset` prints.
 
@@ -17,6 +17,8 @@ from pathlib import Path
 import numpy as np
 
 from scene_gen.assets.collision import DecompositionCache
+from scene_gen.grasping.gripper import GripperGeometry, GripperModel
+from scene_gen.grasping.planner import ObjectPlan, PlannerSettings, plan_scene
 from scene_gen.grasping.scene_model import (
     Cloud,
     SceneFiles,
@@ -26,11 +28,9 @@ from scene_gen.grasping.scene_model import (
     load_scene_world,
     resolve_scene,
 )
+from scene_gen.grasping.trial import TrialSettings
+from scene_gen.grasping.validate import GraspTask, ValidationJob, ValidationReport, summarize, validate_many
 from toolkit.errors import FormatError
-from toolkit.grasp.gripper import GripperGeometry, GripperModel
-from toolkit.grasp.planner import ObjectPlan, PlannerSettings, plan_scene
-from toolkit.grasp.trial import TrialSettings
-from toolkit.grasp.validate import GraspTask, ValidationJob, ValidationReport, summarize, validate_many
 
 #: The graspable groups of the issue and the TO-Scene classes (toolkit.taxonomy names) in each.
 GRASPABLE_GROUPS: dict[str, tuple[str, ...]] = {
@@ -119,7 +119,7 @@ class DatasetEvaluation:
 
     def table(self, key: str = "class", classes: Sequence[str] | None = None) -> str:
         """Rows per `key` value: objects, lifted share, and a count per outcome (no_grasp included)."""
-        from toolkit.grasp.trial import REASONS
+        from scene_gen.grasping.trial import REASONS
 
         cols = ["no_grasp", *REASONS[1:]]
         cols += [c for c in ("not_segmented", "merged") if any(r["reason"] == c for r in self.rows)]  # predicted

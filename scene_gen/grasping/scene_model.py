@@ -1,6 +1,6 @@
-"""A generated scene (or one mesh file) -> the plain data `toolkit.grasp` works from.
+"""A generated scene (or one mesh file) -> the plain data `scene_gen.grasping` works from.
 
-`scene_world` turns a saved `Scene` into a `toolkit.grasp.world.GraspWorld`: every object with the
+`scene_world` turns a saved `Scene` into a `scene_gen.grasping.world.GraspWorld`: every object with the
 collision hulls it was settled with (`scene_gen.scenes.settle.collision_hulls`, read from the CoACD
 cache; a convex hull when the cache has no entry and `on_cache_miss="convex"`), its mass, centre of
 mass and inertia from its class density and its class friction (`scene_gen.assets.physics`); the
@@ -24,10 +24,10 @@ import trimesh
 
 from scene_gen.assets.collision import DecompositionCache, convex_hull_parts, preset
 from scene_gen.assets.physics import asset_physical_properties, class_physics, physical_properties_or_hull
+from scene_gen.grasping.world import GraspWorld, RigidObject, StaticBody
 from scene_gen.scenes.settle import SettleSettings, collision_hulls
 from toolkit.contracts import Scene, load
 from toolkit.errors import ConfigError, FormatError
-from toolkit.grasp.world import GraspWorld, RigidObject, StaticBody
 from toolkit.taxonomy import FLOOR_ID, class_name
 
 

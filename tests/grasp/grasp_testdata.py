@@ -7,9 +7,9 @@ from functools import lru_cache
 import numpy as np
 import trimesh
 
-from toolkit.grasp.frames import grasp_pose
-from toolkit.grasp.gripper import ParallelJawGripper, measure_gripper
-from toolkit.grasp.world import GraspWorld, RigidObject, StaticBody
+from scene_gen.grasping.frames import grasp_pose
+from scene_gen.grasping.gripper import ParallelJawGripper, measure_gripper
+from scene_gen.grasping.world import GraspWorld, RigidObject, StaticBody
 
 DOWN = (0.0, 0.0, -1.0)
 

@@ -1,4 +1,4 @@
-"""The grasp frame convention and pose helpers (toolkit.grasp.frames), and the measured gripper geometry."""
+"""The grasp frame convention and pose helpers (scene_gen.grasping.frames), and the measured gripper geometry."""
 
 from __future__ import annotations
 
@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 from grasp_testdata import franka_like
 
+from scene_gen.grasping import frames as F
+from scene_gen.grasping.gripper import ParallelJawGripper, measure_gripper
 from toolkit.errors import ContractError
-from toolkit.grasp import frames as F
-from toolkit.grasp.gripper import ParallelJawGripper, measure_gripper
 
 
 def test_grasp_pose_axes_follow_the_convention():

@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 import trimesh
 
+from scene_gen.grasping.frames import grasp_pose
 from toolkit.cli.main import main
-from toolkit.grasp.frames import grasp_pose
 
 
 def _run(capsys, *argv) -> tuple[int, str, str]:

@@ -9,13 +9,21 @@ import pytest
 import yaml
 from grasp_testdata import box_mesh, cylinder_mesh, rigid, single_world, table_world, top_down
 
+from scene_gen.grasping.frames import grasp_pose
+from scene_gen.grasping.gripper import measure_gripper
+from scene_gen.grasping.mjcf_gripper import gripper_model_from_xml, load_gripper_spec
+from scene_gen.grasping.planner import PlannerSettings, plan_scene
+from scene_gen.grasping.trial import (
+    DROPPED,
+    INITIAL_COLLISION,
+    MISSED,
+    SLIPPED,
+    SUCCESS,
+    TrialSettings,
+    run_trial,
+)
+from scene_gen.grasping.world import build_sim
 from toolkit.errors import FormatError
-from toolkit.grasp.frames import grasp_pose
-from toolkit.grasp.gripper import measure_gripper
-from toolkit.grasp.mjcf_gripper import gripper_model_from_xml, load_gripper_spec
-from toolkit.grasp.planner import PlannerSettings, plan_scene
-from toolkit.grasp.trial import DROPPED, INITIAL_COLLISION, MISSED, SLIPPED, SUCCESS, TrialSettings, run_trial
-from toolkit.grasp.world import build_sim
 
 # A different gripper from the parametric one: its own axes (fingers slide along its y, its z points from
 # the fingertips back to a cylindrical housing), capsule fingers with box pads, one position servo on one

@@ -15,11 +15,11 @@ from grasp_testdata import (
     table_world,
 )
 
+from scene_gen.grasping import planner as P
+from scene_gen.grasping.frames import invert, rotation_about
+from scene_gen.grasping.trial import SUCCESS, run_trial
+from scene_gen.grasping.world import build_sim
 from toolkit.errors import ContractError
-from toolkit.grasp import planner as P
-from toolkit.grasp.frames import invert, rotation_about
-from toolkit.grasp.trial import SUCCESS, run_trial
-from toolkit.grasp.world import build_sim
 
 TOP = 0.75
 
@@ -227,6 +227,6 @@ def test_a_squeeze_above_the_equator_of_a_lying_cylinder_is_a_wedge_and_fails_in
 
 
 def top_down_at(z):
-    from toolkit.grasp.frames import grasp_pose
+    from scene_gen.grasping.frames import grasp_pose
 
     return grasp_pose([0, 0, z], [0, 0, -1], [1, 0, 0])

@@ -11,10 +11,10 @@ import pytest
 
 from scene_gen.assets.collision import DecompositionCache
 from scene_gen.grasping.evaluate import GRASPABLE_CLASSES, dataset_scene_refs, evaluate_scenes, group_of
+from scene_gen.grasping.gripper import ParallelJawGripper, measure_gripper
+from scene_gen.grasping.planner import PlannerSettings
 from scene_gen.grasping.scene_model import load_cloud, load_scene_world, resolve_scene
-from toolkit.grasp.gripper import ParallelJawGripper, measure_gripper
-from toolkit.grasp.planner import PlannerSettings
-from toolkit.grasp.trial import REASONS
+from scene_gen.grasping.trial import REASONS
 
 
 def test_scene_world_matches_the_saved_scene(grasp_dataset):

@@ -8,10 +8,9 @@ import numpy as np
 import pytest
 from grasp_testdata import box_mesh, cylinder_mesh, franka_like, rigid, single_world, table_world, top_down
 
-from toolkit.errors import ContractError
-from toolkit.grasp.frames import grasp_pose
-from toolkit.grasp.gripper import ParallelJawGripper, measure_gripper
-from toolkit.grasp.trial import (
+from scene_gen.grasping.frames import grasp_pose
+from scene_gen.grasping.gripper import ParallelJawGripper, measure_gripper
+from scene_gen.grasping.trial import (
     DROPPED,
     INITIAL_COLLISION,
     MISSED,
@@ -22,7 +21,8 @@ from toolkit.grasp.trial import (
     TrialSettings,
     run_trial,
 )
-from toolkit.grasp.world import GraspWorld, build_sim
+from scene_gen.grasping.world import GraspWorld, build_sim
+from toolkit.errors import ContractError
 
 SETTINGS = TrialSettings()
 

@@ -10,9 +10,8 @@ import numpy as np
 import pytest
 from grasp_testdata import box_mesh, cylinder_mesh, franka_like, rigid, top_down
 
-from toolkit.errors import ContractError
-from toolkit.grasp.trial import REASONS, SUCCESS, TrialSettings
-from toolkit.grasp.validate import (
+from scene_gen.grasping.trial import REASONS, SUCCESS, TrialSettings
+from scene_gen.grasping.validate import (
     GraspTask,
     ValidationJob,
     results_csv,
@@ -23,7 +22,8 @@ from toolkit.grasp.validate import (
     write_results_csv,
     write_results_json,
 )
-from toolkit.grasp.world import GraspWorld
+from scene_gen.grasping.world import GraspWorld
+from toolkit.errors import ContractError
 
 
 def _same(a, b) -> bool:

@@ -327,7 +327,7 @@ GRASP_PLANNED: Final[Color] = (70, 140, 255)
 def log_grasps(rec: rerun.RecordingStream, path: str, poses: Any, boxes: Any, labels: Sequence[str] | None = None,
                colors: Sequence[Color] | None = None) -> list[str]:
     """Grasps drawn as the gripper's collision boxes at each pose: entity `path/g<k>` holds the pose
-    (rr.Transform3D of T_world_from_grasp, grasp frame of `toolkit.grasp.frames`: TCP origin, +z approach,
+    (rr.Transform3D of T_world_from_grasp, grasp frame of `scene_gen.grasping.frames`: TCP origin, +z approach,
     +x closing) and `path/g<k>/gripper` the boxes (K, 2, 3) (min, max corners in the grasp frame, metres,
     as `GripperGeometry.boxes`). labels/colors: one per grasp (default "grasp k", GRASP_PLANNED).
     Returns the pose entities."""

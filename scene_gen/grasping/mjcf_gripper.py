@@ -35,9 +35,9 @@ from typing import Any
 
 import numpy as np
 
+from scene_gen.grasping.frames import T_theirs_from_ours, invert, pose_from, rotation_from_quat
+from scene_gen.grasping.gripper import GripperModel
 from toolkit.errors import ContractError, FormatError
-from toolkit.grasp.frames import T_theirs_from_ours, invert, pose_from, rotation_from_quat
-from toolkit.grasp.gripper import GripperModel
 
 SPEC_KEYS = ("name", "mjcf", "root_body", "actuator", "ctrl_open", "ctrl_close", "tcp", "pads", "grasp_frame",
              "force_limit", "pad_friction", "format", "version")

@@ -23,11 +23,11 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
+from scene_gen.grasping.frames import check_grasp_poses
+from scene_gen.grasping.gripper import GripperGeometry, GripperModel, measure_gripper
+from scene_gen.grasping.trial import REASONS, SUCCESS, TrialResult, TrialSettings, run_trial
+from scene_gen.grasping.world import GraspWorld, build_sim
 from toolkit.errors import ContractError
-from toolkit.grasp.frames import check_grasp_poses
-from toolkit.grasp.gripper import GripperGeometry, GripperModel, measure_gripper
-from toolkit.grasp.trial import REASONS, SUCCESS, TrialResult, TrialSettings, run_trial
-from toolkit.grasp.world import GraspWorld, build_sim
 from toolkit.io import write_json_atomic, write_text_atomic
 from toolkit.seeding import make_rng
 

@@ -39,9 +39,9 @@ from typing import Literal
 
 import numpy as np
 
+from scene_gen.grasping.frames import invert, pose_from, quat_wxyz, rotation_about
+from scene_gen.grasping.world import GraspSim, SimSettings, quiet_mujoco
 from toolkit.errors import ContractError
-from toolkit.grasp.frames import invert, pose_from, quat_wxyz, rotation_about
-from toolkit.grasp.world import GraspSim, SimSettings, quiet_mujoco
 
 SUCCESS = "success"
 INITIAL_COLLISION = "initial_collision"

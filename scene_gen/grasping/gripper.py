@@ -1,9 +1,9 @@
 """Grippers as the grasp stages see them, and a parametric parallel-jaw gripper built with MjSpec.
 
 `GripperModel` is the one description every gripper ends up as (this parametric one and any MJCF
-gripper through `toolkit.grasp.mjcf_gripper`): the gripper's MJCF text (plus mesh assets), which
+gripper through `scene_gen.grasping.mjcf_gripper`): the gripper's MJCF text (plus mesh assets), which
 actuator opens and closes it and with which control values, which geoms are its pads, and where
-our grasp frame (`toolkit.grasp.frames`) sits on its root body. It is plain, picklable data, so
+our grasp frame (`scene_gen.grasping.frames`) sits on its root body. It is plain, picklable data, so
 worker processes rebuild the same MuJoCo model from it.
 
 `measure_gripper` runs the gripper alone in MuJoCo (open, then closed) and returns its
@@ -18,8 +18,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from scene_gen.grasping.frames import invert
 from toolkit.errors import ContractError
-from toolkit.grasp.frames import invert
 
 
 @dataclass(frozen=True, eq=False)

@@ -4,7 +4,7 @@ Input (`GraspWorld`): rigid objects (convex collision hulls in their own frame, 
 optional centre of mass and inertia), static bodies (convex hulls in the world frame: a table, ...) and
 an optional ground plane. Output (`GraspSim`): a compiled model and its data with a floating gripper:
 
-    grasp_base   a body whose frame is the grasp frame (`toolkit.grasp.frames`); its pose in the world is
+    grasp_base   a body whose frame is the grasp frame (`scene_gen.grasping.frames`); its pose in the world is
                  set per trial (model.body_pos / body_quat, no recompilation), and three slide joints
                  along its own x, y, z carry the gripper, each driven by a position actuator (a stiff
                  "arm"). Orientation is held exactly. Every gripper body is gravity-compensated.
@@ -25,9 +25,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from scene_gen.grasping.frames import invert, quat_wxyz
+from scene_gen.grasping.gripper import GripperGeometry, GripperModel
 from toolkit.errors import ContractError
-from toolkit.grasp.frames import invert, quat_wxyz
-from toolkit.grasp.gripper import GripperGeometry, GripperModel
 
 Hull = tuple[np.ndarray, np.ndarray]
 
