@@ -13,6 +13,7 @@ import sys
 from typing import Any
 
 from toolkit import __version__
+from toolkit.cli import registry
 
 #: Distributions whose versions are reported (distribution name -> import name).
 PACKAGES = {
@@ -71,8 +72,6 @@ def _importable(module: str) -> bool:
 
 def collect(probe_rendering: bool = True) -> dict[str, Any]:
     """Everything `tabletop info` reports, as a JSON-able dict."""
-    from toolkit.cli.main import discover_commands
-
     versions = {d: v for d in PACKAGES if (v := _version(d)) is not None}
     extras = {
         "cpu/cuda (open3d)": _importable("open3d"),
@@ -94,7 +93,8 @@ def collect(probe_rendering: bool = True) -> dict[str, Any]:
 
         cuda["open3d"] = bool(o3d.core.cuda.is_available())
     rendering = {name: _probe(code) for name, code in _PROBES.items()} if probe_rendering else {}
-    commands, failures = discover_commands()
+    plugins, failures = registry.discover_plugins(skip={"info"})
+    commands = {"info": register, **plugins}
     return {
         "tabletop-toolkit": __version__,
         "python": platform.python_version(),

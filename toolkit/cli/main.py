@@ -21,13 +21,12 @@ import os
 import sys
 import traceback
 from collections.abc import Callable, Sequence
-from importlib.metadata import entry_points
 from typing import NoReturn
 
 from toolkit import __version__
+from toolkit.cli import registry
 from toolkit.errors import ToolkitError
 
-ENTRY_POINT_GROUP = "tabletop.commands"
 EXIT_USAGE = 2
 EXIT_INTERNAL = 1
 DEBUG_HINT = "run with --debug for the traceback"
@@ -102,17 +101,9 @@ def _builtin_commands() -> dict[str, object]:
 
 
 def discover_commands() -> tuple[dict[str, object], dict[str, str]]:
-    """(register functions by name, load errors by name) from built-ins and entry points."""
-    commands = dict(_builtin_commands())
-    failures: dict[str, str] = {}
-    for ep in sorted(entry_points(group=ENTRY_POINT_GROUP), key=lambda e: e.name):
-        if ep.name in commands:
-            continue
-        try:
-            commands[ep.name] = ep.load()
-        except Exception as exc:  # a broken plug-in must not take the whole CLI down
-            failures[ep.name] = f"{type(exc).__name__}: {exc}"
-    return commands, failures
+    """(register functions by name, load errors by name): the built-in commands, then the plug-ins."""
+    plugins, failures = registry.discover_plugins(skip=set(_builtin_commands()))
+    return {**_builtin_commands(), **plugins}, failures
 
 
 def build_parser() -> tuple[argparse.ArgumentParser, dict[str, str]]:
