@@ -28,7 +28,7 @@ def _run(args: argparse.Namespace) -> int:
 
 def register_sensor_report(sub: argparse._SubParsersAction) -> None:
     from scene_gen.sensor.camera_models import CAMERA_MODELS
-    from scene_gen.sensor.noise import NOISE_PRESETS
+    from scene_gen.sensor.noise_presets import NOISE_PRESETS
 
     p = sub.add_parser(
         "sensor-report",

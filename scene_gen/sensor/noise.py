@@ -41,6 +41,7 @@ import numpy as np
 
 from scene_gen.sensor import kernels
 from scene_gen.sensor.camera_models import DepthCameraModel
+from scene_gen.sensor.noise_presets import NOISE_PRESETS  # noqa: F401 - re-exported
 from scene_gen.sensor.raycast import _ray_factors
 from toolkit.config import check, in_range, non_negative, ordered_pair
 from toolkit.contracts import RenderedView
@@ -88,16 +89,6 @@ class DepthNoiseConfig:
         return dict(e.split("=") for e in self.materials)
 
 
-NOISE_PRESETS: dict[str, dict[str, Any]] = {
-    # the clean rendering, recorded through the same path (no dropout, no quantisation)
-    "ideal": dict(family="none", subpixel=0.0, correlated_share=0.0, disparity_step=0.0, lateral_sigma=0.0,
-                  stereo_shadow=False, max_depth=100.0, grazing_deg=(90.0, 90.0), edge_jump=0.0, edge_dropout=0.0,
-                  dark_luminance=0.0, dark_dropout=0.0, specular_dropout=0.0, transparent_dropout=0.0,
-                  random_dropout=0.0, depth_unit=0.0),
-    "d435i": {},
-    "kinect_v1": dict(family="kinect_v1", disparity_step=1.0 / 8.0, correlated_share=0.0, min_depth=0.45,
-                      max_depth=4.0, grazing_deg=(75.0, 85.0), depth_unit=0.001),
-}
 
 
 def noise_preset(name: str, **overrides: Any) -> DepthNoiseConfig:

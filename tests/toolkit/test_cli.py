@@ -109,3 +109,28 @@ def test_missing_extra_names_the_extra(monkeypatch):
     with pytest.raises(MissingExtraError, match=r"tabletop-toolkit\[cpu\]"):
         monkeypatch.setitem(extras.EXTRA_OF_MODULE, "tabletop_fake_o3d", "cpu")
         extras.require("tabletop_fake_o3d")
+
+
+def test_parser_imports_no_heavy_library():
+    """`tabletop --help` must be fast: building the parser imports no torch, numba, open3d or MuJoCo
+    (each subcommand imports its libraries when it runs)."""
+    heavy = ("torch", "numba", "open3d", "mujoco", "scipy", "trimesh", "pyrender")
+    code = ("import sys; from toolkit.cli.main import build_parser; p, failures = build_parser(); assert not failures;"
+            f"print(','.join(m for m in {heavy!r} if m in sys.modules))")
+    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert res.returncode == 0, res.stderr
+    assert res.stdout.strip() == "", f"tabletop's parser imports {res.stdout.strip()}"
+
+
+def test_info_failure_lines_are_readable():
+    from toolkit.cli.info import _failure_text, _probe_all
+
+    # MuJoCo's OSMesa renderer raising in __del__ without a context: a known cause, said in words
+    raw = ("Traceback (most recent call last):\n  File \"x.py\", line 1\nctypes.ArgumentError: argument 2: TypeError: "
+           "No array-type handler for type builtins.NoneType (value: None) registered\n")
+    assert "ArgumentError" not in _failure_text(raw, 1) and "OSMesa" in _failure_text(raw, 1)
+    got = _probe_all({"works": "ok(41 + 1)", "raises": "raise ValueError('bad backend')",
+                      "dies late": "import atexit; atexit.register(lambda: 1 / 0); ok()"})
+    assert got["works"] == (True, "42")
+    assert got["raises"] == (False, "no (ValueError: bad backend)")
+    assert got["dies late"][0] is True  # a library failing in its own teardown does not fail the probe

@@ -20,7 +20,6 @@ from pathlib import Path
 import numpy as np
 
 from loaders.pointcept import is_scene_folder
-from loaders.torch.dataset import load_sample
 from toolkit.config import config_to_dict
 from toolkit.errors import ConfigError, FormatError
 from toolkit.io import ensure_writable_dir, write_json_atomic
@@ -65,6 +64,7 @@ def scene_inputs(inputs: list[str]) -> list[tuple[str, Path]]:
 
 def _segment_one(seg, name: str, path: Path, out: Path, rec) -> dict:
     """Predict one scene, write `out/<name>.npz` (and log it to `rec` when given); its run record."""
+    from loaders.torch.dataset import load_sample
     from toolkit.taxonomy import class_name
     from training.evaluation.predictions import write_prediction
 
