@@ -6,6 +6,7 @@ import argparse
 import sys
 
 from scene_gen.dataset.backends import looks_like_ray_address
+from toolkit.progress import add_progress_flags
 
 
 class _RayOption(argparse.Action):
@@ -34,6 +35,7 @@ def _run_generate(args: argparse.Namespace) -> int:
     from scene_gen.dataset.config import resolve_generate_config
     from scene_gen.dataset.runner import generate_dataset
     from toolkit.errors import ConfigError
+    from toolkit.progress import progress_mode, say
 
     if args.num_scenes < 1:
         raise ConfigError(f"--num-scenes must be >= 1, got {args.num_scenes}")
@@ -46,11 +48,10 @@ def _run_generate(args: argparse.Namespace) -> int:
         ray = args.ray_address
     cfg = resolve_generate_config(args.preset, args.config, tuple(_overrides(args)))
     summary = generate_dataset(args.out, args.num_scenes, args.seed, cfg, preset=args.preset,
-                               overwrite=args.overwrite, progress=None if not args.quiet else False,
+                               overwrite=args.overwrite, progress=progress_mode(args),
                                workers=args.workers, ray=ray)
-    if not args.quiet:
-        print(summary.table(), file=sys.stderr)
-    print(f"wrote {args.out}")
+    say(args, summary.table(), file=sys.stderr)
+    say(args, f"wrote {args.out}")
     return 1 if summary.failed and not (summary.written or summary.skipped_existing) else 0
 
 
@@ -74,7 +75,7 @@ def register_generate(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--ray-address", default=None, metavar="ADDRESS",
                    help="the Ray cluster to join (implies --ray): 'auto', 'host:port' or 'ray://host:port'")
     p.add_argument("--overwrite", action="store_true", help="delete this run's earlier output in --out first")
-    p.add_argument("--quiet", action="store_true", help="no progress bar or summary")
+    add_progress_flags(p)
     p.add_argument("overrides", nargs="*", metavar="KEY=VALUE", help="dotted config overrides")
     p.set_defaults(func=_run_generate)
 
@@ -89,6 +90,7 @@ def _run_scenes(args: argparse.Namespace) -> int:
     from toolkit.contracts import save
     from toolkit.errors import ConfigError
     from toolkit.io import ensure_writable_dir, write_json_atomic, write_text_atomic
+    from toolkit.progress import progress, progress_mode, say
     from toolkit.seeding import derive_seed
     from toolkit.taxonomy import class_name
 
@@ -96,14 +98,15 @@ def _run_scenes(args: argparse.Namespace) -> int:
         raise ConfigError(f"--num-scenes must be >= 1, got {args.num_scenes}")
     cfg = resolve_generate_config(args.preset, args.config, tuple(args.overrides))
     out = ensure_writable_dir(Path(args.out))
-    counts, classes, failures, first_try, settle_s = [], Counter(), [], 0, []
-    for k in range(args.num_scenes):
+    counts, classes, failures, first_try, settle_s, coacd_s = [], Counter(), [], 0, [], 0.0
+    for k in progress(range(args.num_scenes), desc="scenes", unit="scene", mode=progress_mode(args)):
         scene_id = f"id{k}"
         try:
             built = build_scene(scene_id, derive_seed(args.seed, "scene", k), cfg)
         except SceneFailed as exc:
             failures.append({"scene_id": scene_id, "reasons": list(exc.reasons)})
             continue
+        coacd_s += built.seconds["coacd"]
         save(built.scene, out / f"{scene_id}.npz")
         report = built.settle
         write_json_atomic(out / f"{scene_id}.json", {
@@ -121,12 +124,14 @@ def _run_scenes(args: argparse.Namespace) -> int:
             settle_s.append(built.seconds["settle"])
     write_text_atomic(out / "failures.jsonl", "".join(json.dumps(f, sort_keys=True) + "\n" for f in failures))
     made = len(counts)
-    print(f"scenes: {made} of {args.num_scenes} ({first_try} on the first try, {len(failures)} failed)")
+    say(args, f"scenes: {made} of {args.num_scenes} ({first_try} on the first try, {len(failures)} failed)")
     if counts:
-        print(f"objects per scene: min {min(counts)}, median {sorted(counts)[len(counts) // 2]}, max {max(counts)}")
-        print("classes: " + ", ".join(f"{c} {n}" for c, n in classes.most_common()))
+        say(args, f"objects per scene: min {min(counts)}, median {sorted(counts)[len(counts) // 2]}, max {max(counts)}")
+        say(args, "classes: " + ", ".join(f"{c} {n}" for c, n in classes.most_common()))
     if settle_s:
-        print(f"settle seconds per scene: median {sorted(settle_s)[len(settle_s) // 2]:.3f}, max {max(settle_s):.3f}")
+        say(args, f"settle seconds per scene: median {sorted(settle_s)[len(settle_s) // 2]:.3f}, max {max(settle_s):.3f}")
+    if coacd_s > 0:
+        say(args, f"coacd seconds (convex decompositions into the cache, not in settle): {coacd_s:.3f}")
     return 0 if made else 1
 
 
@@ -139,5 +144,6 @@ def register_scenes(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--preset", default="vanilla", help="vanilla or crowd")
     p.add_argument("--config", default=None)
+    add_progress_flags(p)
     p.add_argument("overrides", nargs="*", metavar="KEY=VALUE")
     p.set_defaults(func=_run_scenes)

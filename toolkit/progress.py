@@ -15,12 +15,14 @@ the mode with `progress_mode(args)`. `say(args, text)` prints a summary line unl
             bar.update(1)
 
 `progress(iterable, ...)` also wraps an iterable. All output goes to stderr (stdout stays clean for the
-command's result). tqdm is imported only for the bar.
+command's result). tqdm is imported only for the bar. The lines' period is `every_s`, by default 30 s
+or `$TABLETOP_PROGRESS_EVERY` seconds (a log that wants a line per scene sets it to 0).
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 import time
 from collections.abc import Iterable, Iterator
@@ -28,6 +30,24 @@ from typing import IO, Any, Literal
 
 ProgressMode = Literal["auto", "bar", "lines", "off"]
 MODES: tuple[str, ...] = ("auto", "bar", "lines", "off")
+EVERY_ENV = "TABLETOP_PROGRESS_EVERY"
+DEFAULT_EVERY_S = 30.0
+
+
+def default_every_s() -> float:
+    """Seconds between plain progress lines: `$TABLETOP_PROGRESS_EVERY` if set (a number >= 0), else 30."""
+    raw = os.environ.get(EVERY_ENV, "").strip()
+    if not raw:
+        return DEFAULT_EVERY_S
+    try:
+        value = float(raw)
+    except ValueError:
+        value = -1.0
+    if not value >= 0:
+        from toolkit.errors import ConfigError
+
+        raise ConfigError(f"${EVERY_ENV} = {raw!r}: expected a number of seconds >= 0")
+    return value
 
 
 def format_duration(seconds: float) -> str:
@@ -76,9 +96,10 @@ class LineProgress(_Quiet):
     line on close ("desc: 50/50 done in 2m 31s"). Times from `clock` (time.monotonic)."""
 
     def __init__(self, iterable: Iterable | None = None, total: int | None = None, desc: str = "", unit: str = "it",
-                 initial: int = 0, every_s: float = 30.0, file: IO[str] | None = None, clock=time.monotonic,
+                 initial: int = 0, every_s: float | None = None, file: IO[str] | None = None, clock=time.monotonic,
                  **_: Any) -> None:
         super().__init__(iterable)
+        every_s = default_every_s() if every_s is None else every_s
         self.total = total if total is not None else (len(iterable) if hasattr(iterable, "__len__") else None)
         self.desc, self.unit, self.every_s, self.clock = desc, unit, every_s, clock
         self.file = file if file is not None else sys.stderr
@@ -119,6 +140,7 @@ class LineProgress(_Quiet):
         for item in self.iterable or ():
             yield item
             self.update(1)
+        self.close()  # like tqdm: a wrapped iterable that ran out ends with its final line
 
     def close(self) -> None:
         if not self.closed:
@@ -142,7 +164,7 @@ def resolve_mode(mode: ProgressMode | bool | None, stream: IO[str] | None = None
 
 
 def progress(iterable: Iterable | None = None, *, total: int | None = None, desc: str = "", unit: str = "it",
-             mode: ProgressMode | bool | None = "auto", initial: int = 0, every_s: float = 30.0,
+             mode: ProgressMode | bool | None = "auto", initial: int = 0, every_s: float | None = None,
              min_total: int = 0) -> Any:
     """A progress reporter in the policy's mode (a tqdm bar, a LineProgress or a silent one), with the
     tqdm methods update / set_postfix / set_postfix_str / close and iteration. Totals below `min_total`

@@ -1,10 +1,12 @@
-"""`tabletop assets list | sample | import`."""
+"""`tabletop assets list | sample | import | warm`."""
 
 from __future__ import annotations
 
 import argparse
 import json
 import sys
+
+from toolkit.progress import add_progress_flags
 
 
 def _list(args: argparse.Namespace) -> int:
@@ -79,23 +81,37 @@ def _sample(args: argparse.Namespace) -> int:
 def _import(args: argparse.Namespace) -> int:
     from scene_gen.assets.importing import ImportSettings
     from scene_gen.assets.user_library import import_library
+    from toolkit.progress import progress_mode, say
 
     collision = None if args.collision == "none" else args.collision
     if args.src == "ycb":
         from scene_gen.assets.ycb_library import import_ycb
 
-        summary = import_ycb(args.out, collision=collision, progress=None if not args.quiet else False)
+        summary = import_ycb(args.out, collision=collision, progress=progress_mode(args))
     else:
         settings = ImportSettings(units=args.units, up=args.up, rescale_to_prior=args.rescale, max_faces=args.max_faces)
         summary = import_library(args.src, args.out, layout=args.layout, manifest=args.manifest, name_map=args.name_map,
-                                 settings=settings, collision=collision, progress=None if not args.quiet else False,
+                                 settings=settings, collision=collision, progress=progress_mode(args),
                                  unmatched=args.unmatched, license=args.license, allow_outside=args.allow_outside)
-    print(summary.table())
-    if args.verbose:
+    say(args, summary.table())
+    if args.verbose and not args.quiet:
         for m in summary.matches:
             print(f"matched: {m.describe()}", file=sys.stderr)
         for _, reason in summary.skipped:
             print(f"skipped: {reason}", file=sys.stderr)
+    return 0
+
+
+def _warm(args: argparse.Namespace) -> int:
+    from scene_gen.assets.warm import warm_caches
+    from scene_gen.dataset.config import resolve_generate_config
+    from toolkit.progress import progress_mode, say
+
+    overrides = list(args.overrides) + ([f"scene.sources={args.sources}"] if args.sources is not None else [])
+    cfg = resolve_generate_config(args.preset, args.config, tuple(overrides))
+    report = warm_caches(cfg, progress_mode(args))
+    for line in report.lines():
+        say(args, line)
     return 0
 
 
@@ -132,5 +148,19 @@ def register_assets(sub: argparse._SubParsersAction) -> None:
                          "(default for ShapeNet / ModelNet)")
     im.add_argument("--license", default=None, help="licence of every asset (default: manifest column or LICENSE file)")
     im.add_argument("--verbose", action="store_true", help="print each name's class match and each skipped file")
-    im.add_argument("--quiet", action="store_true")
+    add_progress_flags(im)
     im.set_defaults(func=_import)
+
+    wm = inner.add_parser(
+        "warm", help="fill the caches (convex splits, CoACD, resting poses, YCB meshes) ahead of a generate run",
+        description="Do ahead of a run the cached work its first scenes would pay for: convex splits and CoACD "
+        "decompositions, resting poses and imported YCB meshes of every mesh the run's sources can draw, under "
+        "the same settings as `tabletop generate` (preset <- --config FILE <- KEY=VALUE overrides). The caches "
+        "live under $TABLETOP_CACHE (default ~/.cache/tabletop-toolkit); a second warm finds them full and says so.")
+    wm.add_argument("--sources", default=None, metavar="SOURCES",
+                    help="scene.sources in the command-line form, e.g. procedural:1,ycb:2,PATH (default: the preset's)")
+    wm.add_argument("--preset", default="vanilla", help="preset name (default vanilla)")
+    wm.add_argument("--config", default=None, help="YAML file of settings applied over the preset")
+    add_progress_flags(wm)
+    wm.add_argument("overrides", nargs="*", metavar="KEY=VALUE", help="dotted config overrides, as for generate")
+    wm.set_defaults(func=_warm)

@@ -143,6 +143,15 @@ def run_coacd(vertices: np.ndarray, faces: np.ndarray, settings: DecompositionSe
 
 _HULLS = ContentMemo(1024)
 
+#: Seconds this process has spent in CoACD (cache misses of `DecompositionCache.decompose`, including the
+#: wait for another process computing the same entry), so runs can report CoACD as its own stage.
+_COACD_SECONDS = [0.0]
+
+
+def coacd_seconds() -> float:
+    """Seconds this process has spent in CoACD decompositions so far (monotonic; take differences)."""
+    return _COACD_SECONDS[0]
+
 
 def convex_hull_parts(vertices: np.ndarray, faces: np.ndarray) -> list[tuple[np.ndarray, np.ndarray]]:
     """The mesh's single convex hull, as a one-part decomposition (read-only arrays, memoised by content)."""
@@ -204,16 +213,18 @@ class DecompositionCache:
                 warnings.warn(f"{note} (mesh {mesh_digest(v, f)[:12]})", stacklevel=4)
                 return convex_hull_parts(v, f), note
 
-        return self._cached(vertices, faces, settings, coacd)
+        return self._cached(vertices, faces, settings, coacd, charge=_COACD_SECONDS)
 
     def cached(self, vertices: np.ndarray, faces: np.ndarray, settings, compute) -> ConvexDecomposition:
         """Like `decompose`, for any decomposition `compute(vertices, faces) -> [(verts, faces), ...]`
         whose `settings` (a dataclass with `digest()`, e.g. convex_split.SplitSettings) name its method."""
         return self._cached(vertices, faces, settings, lambda v, f: (compute(v, f), ""))
 
-    def _cached(self, vertices: np.ndarray, faces: np.ndarray, settings, compute) -> ConvexDecomposition:
+    def _cached(self, vertices: np.ndarray, faces: np.ndarray, settings, compute,
+                charge: list[float] | None = None) -> ConvexDecomposition:
         """The entry for (mesh, settings), or `compute(v, f) -> (hulls, note)` run under an exclusive lock
-        (so two processes compute it once) and stored atomically."""
+        (so two processes compute it once) and stored atomically. On a miss, the seconds from taking the
+        lock to the stored entry are added to `charge[0]`."""
         digest = mesh_digest(vertices, faces)
         path = self.path_for(digest, settings)
         hit = self._read(path, digest, settings)
@@ -225,14 +236,19 @@ class DecompositionCache:
         if shipped is not None:
             return ConvexDecomposition(tuple(shipped), digest, settings, from_cache=True)
         path.parent.mkdir(parents=True, exist_ok=True)
-        with _exclusive_lock(path.with_name(path.name + ".lock")):
-            hit = self._read(path, digest, settings)  # another process may have finished meanwhile
-            if hit is not None:
-                return hit
-            t0 = time.perf_counter()
-            hulls, note = compute(vertices, faces)
-            seconds = time.perf_counter() - t0
-            self._write(path, hulls, digest, settings, note)
+        t_wait = time.perf_counter()
+        try:
+            with _exclusive_lock(path.with_name(path.name + ".lock")):
+                hit = self._read(path, digest, settings)  # another process may have finished meanwhile
+                if hit is not None:
+                    return hit
+                t0 = time.perf_counter()
+                hulls, note = compute(vertices, faces)
+                seconds = time.perf_counter() - t0
+                self._write(path, hulls, digest, settings, note)
+        finally:
+            if charge is not None:
+                charge[0] += time.perf_counter() - t_wait
         return ConvexDecomposition(tuple(hulls), digest, settings, seconds=seconds, from_cache=False)
 
     def _write(self, path: Path, hulls, digest: str, settings: DecompositionSettings, note: str = "") -> None:

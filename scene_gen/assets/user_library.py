@@ -289,7 +289,7 @@ def import_library(
     name_map: str | Path | None = None,
     settings: ImportSettings | None = None,
     collision: str | None = "fast",
-    progress: bool | None = None,
+    progress: str | bool | None = None,
     unmatched: str | None = None,
     license: str | None = None,
     allow_outside: bool = False,
@@ -304,8 +304,9 @@ def import_library(
     allow_outside: let a manifest name files outside SRC (refused by default).
     A file name that is not UTF-8 is skipped with its reason; the manifest of what was imported is written
     even when an unexpected error stops the import (no orphaned assets).
+    progress: a `toolkit.progress` mode (None = "auto": a bar on a terminal, plain lines otherwise).
     """
-    from tqdm import tqdm
+    from toolkit.progress import progress as progress_bar
 
     src, out = Path(src), Path(out)
     if not src.is_dir():
@@ -329,7 +330,7 @@ def import_library(
             summary.skip(shown, "another visual mesh of the same object",
                          f"{shown}: another visual mesh of object {shown_name(c.object_key)} (kept {shown_name(kept.path.name)})")
     try:
-        for cand in tqdm(candidates, desc="assets", unit="mesh", disable=(not progress) if progress is not None else None):
+        for cand in progress_bar(candidates, desc="assets", unit="mesh", mode="auto" if progress is None else progress):
             rel = writer.rel(cand.path)
             if cand.refused is not None:
                 summary.skip(shown_name(cand.object_key or rel), *cand.refused)

@@ -14,16 +14,16 @@ from toolkit.taxonomy import tabletop_class
 
 
 def import_ycb(out: str | Path, collision: str | None = "fast", include_distractors: bool = True,
-               progress: bool | None = None) -> LibrarySummary:
+               progress: str | bool | None = None) -> LibrarySummary:
     """All 78 YCB objects into the library `out`: those that fit a TO-Scene class under it, the rest
     as distractors (class 40, "otherprop"), unless `include_distractors` is False. Each keeps the colour
-    and licence of `scene_gen.assets.ycb_assets.ycb_asset`."""
-    from tqdm import tqdm
+    and licence of `scene_gen.assets.ycb_assets.ycb_asset`. progress: a `toolkit.progress` mode (None = "auto")."""
+    from toolkit.progress import progress as progress_bar
 
     names = ycb_object_names()
     writer = LibraryWriter(Path(out), ycb_path(names[0]).parent, "ycb", collision)
     summary = LibrarySummary()
-    for name in tqdm(names, desc="ycb", unit="mesh", disable=(not progress) if progress is not None else None):
+    for name in progress_bar(names, desc="ycb", unit="mesh", mode="auto" if progress is None else progress):
         cid = ycb_class_id(name)
         if cid == DISTRACTOR_ID and not include_distractors:
             summary.skip(f"{name}.stl", "distractor left out", f"{name}.stl: distractor left out")

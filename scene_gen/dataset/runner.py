@@ -23,7 +23,6 @@ from __future__ import annotations
 import importlib.metadata as md
 import json
 import shutil
-import sys
 import time
 from collections import Counter, defaultdict
 from dataclasses import dataclass, field
@@ -48,6 +47,7 @@ from scene_gen.dataset.bookkeeping import (
 )
 from scene_gen.dataset.config import GenerateConfig
 from scene_gen.dataset.run_lock import run_lock
+from scene_gen.dataset.settings_diff import RUN_KEYS, describe_diff, settings_diff
 from scene_gen.export.glb import export_glb
 from scene_gen.fusion.crop import crop_to_table
 from scene_gen.fusion.density import resample_density
@@ -72,7 +72,9 @@ from toolkit.io import (
 from toolkit.seeding import derive_seed
 from toolkit.taxonomy import class_name
 
-STAGES = ("compose", "settle", "render", "noise", "fuse", "label", "write")
+#: Per-scene stages in run order. "coacd": CoACD decompositions computed (cache misses) while composing or
+#: settling, taken out of those two; 0 once the cache is warm (`tabletop assets warm` fills it ahead).
+STAGES = ("compose", "coacd", "settle", "render", "noise", "fuse", "label", "write")
 RUN_FILE = "run.json"
 SIDECAR_VERSION = 1
 
@@ -372,7 +374,11 @@ class RunSummary:
             f"wall time: {self.wall_seconds:.1f} s{rate}" + (f", peak memory {self.peak_rss_mb:.0f} MB" if self.peak_rss_mb else ""),
             "stage     seconds   share   (summed over workers)",
         ]
-        lines += [f"{s:<9} {self.seconds[s]:>7.2f}  {100 * self.seconds[s] / total:>5.1f} %" for s in STAGES]
+        lines += [f"{s:<9} {self.seconds.get(s, 0.0):>7.2f}  {100 * self.seconds.get(s, 0.0) / total:>5.1f} %"
+                  for s in STAGES]
+        if self.seconds.get("coacd", 0.0) > 0:
+            lines.append("(coacd: convex decompositions computed into the cache; none once it is warm, "
+                         "see `tabletop assets warm`)")
         if self.failure_kinds:
             lines.append("failures by reason:")
             lines += [f"  {n:>4}  {kind}" for kind, n in sorted(self.failure_kinds.items(), key=lambda kv: -kv[1])]
@@ -409,9 +415,10 @@ def prepare_output(root: Path, record: dict[str, Any], paths: DatasetPaths, over
             old = json.loads(run_file.read_text())
         except (OSError, ValueError) as exc:
             raise OutputError(f"{run_file} is unreadable ({exc}); pass --overwrite to start over") from exc
-        same = {k: old.get(k) for k in ("seed", "preset", "config")} == {k: record[k] for k in ("seed", "preset", "config")}
-        if not same:
-            raise OutputError(f"{root} holds a run with other settings (see {run_file}); use another folder or --overwrite")
+        diff = settings_diff(old if isinstance(old, dict) else {}, record, RUN_KEYS)
+        if diff:
+            raise OutputError(f"{root} holds a run with other settings ({describe_diff(diff)}; earlier -> now, from "
+                              f"{run_file}); pass --overwrite to replace that run, or --out another folder")
     remove_stale_temporaries(root)
     write_json_atomic(run_file, {**record, "versions": _versions()})
 
@@ -453,12 +460,13 @@ def generate_dataset(
     cfg: GenerateConfig,
     preset: str = "vanilla",
     overwrite: bool = False,
-    progress: bool | None = None,
+    progress: str | bool | None = None,
     workers: int = 1,
     ray: bool | str = False,
 ) -> RunSummary:
     """Make `num_scenes` scenes under `out`; resumes a run with the same settings.
 
+    progress: a `toolkit.progress` mode ("auto", "bar", "lines", "off"); None = "auto", False = "off".
     workers: processes of the local pool (1 = this process). ray: False for the local pool, True for a
     local Ray cluster of `workers` CPUs, or a Ray address ("auto", "ray://host:10001").
     A write failure (disk full, read-only folder) stops the run with an OutputError after recording the
@@ -471,9 +479,9 @@ def generate_dataset(
 
 
 def _generate_locked(root: Path, num_scenes: int, seed: int, cfg: GenerateConfig, preset: str, overwrite: bool,
-                     progress: bool | None, workers: int, ray: bool | str) -> RunSummary:
+                     progress: str | bool | None, workers: int, ray: bool | str) -> RunSummary:
     """generate_dataset's run, with the folder's run lock held."""
-    from tqdm import tqdm
+    from toolkit.progress import progress as progress_bar
 
     paths = DatasetPaths(root=root, variant=cfg.output.variant)
     record = _run_record(num_scenes, seed, preset, cfg)
@@ -484,8 +492,8 @@ def _generate_locked(root: Path, num_scenes: int, seed: int, cfg: GenerateConfig
     start = time.perf_counter()
     todo = [job for job in jobs if not paths.done_marker(job).exists()]
     summary.skipped_existing = len(jobs) - len(todo)
-    bar = tqdm(total=len(jobs), initial=summary.skipped_existing, desc="scenes", unit="scene",
-               disable=(not progress) if progress is not None else None, file=sys.stderr)
+    bar = progress_bar(total=len(jobs), initial=summary.skipped_existing, desc="scenes", unit="scene",
+                       mode="auto" if progress is None else progress)
     stopped: OutputError | None = None
     try:
         for outcome in outcomes(run_job, todo, (cfg, seed, preset, root), workers, ray):
@@ -496,7 +504,7 @@ def _generate_locked(root: Path, num_scenes: int, seed: int, cfg: GenerateConfig
                 summary.failure_kinds[kind] = summary.failure_kinds.get(kind, 0) + 1
                 continue
             for stage, sec in outcome.seconds.items():
-                summary.seconds[stage] += sec
+                summary.seconds[stage] = summary.seconds.get(stage, 0.0) + sec
             summary.written += 1
             summary.points += outcome.points
             summary.objects += outcome.objects
