@@ -1,8 +1,12 @@
 """`tabletop evaluate --pred DIR --gt DIR [--out DIR]`: semantic mIoU/mAcc/OA and instance AP.
 
 The prediction format is described in `training.evaluation.predictions` (one `<scene>.npz` per
-scene with `semantic` raw ids per point and optionally `instance`, `scores`, `classes`); the
-ground truth is a TO-Scene variant or split folder of `id<N>.npz` files.
+scene with `semantic` raw ids per point and optionally per-point `instance` or overlapping
+`instance_indices`/`instance_offsets` masks, with `scores`, `classes`); the ground truth is every
+layout `tabletop segment` reads (TO-Scene .npz files, Pointcept scene folders, folders of either,
+searched recursively). Ground truth without a prediction is an error unless `--allow-missing`;
+predictions without ground truth are scored nowhere but named (a warning on stderr, the summary and
+evaluation.json "unpaired").
 """
 
 from __future__ import annotations
@@ -36,12 +40,16 @@ def register_evaluate(sub: argparse._SubParsersAction) -> None:
             "ScanNet-protocol instance AP (IoU 0.50:0.05:0.90, AP50, AP25; ground truth under 100 points "
             "ignored). "
             "Predictions: PRED/<scene>.npz with 'semantic' (raw TO-Scene id per point) and optionally "
-            "'instance' (per point, 0 = none), 'scores' and 'classes' (raw ids) per instance."
+            "'instance' (per point, 0 = none) or 'instance_indices' + 'instance_offsets' (overlapping masks), "
+            "'scores' and 'classes' (raw ids) per instance. Ground truth: TO-Scene .npz files, Pointcept scene "
+            "folders, or folders searched recursively for both. Predictions without ground truth are named "
+            "(warning + report), not scored."
         ),
     )
     p.add_argument("--pred", required=True, help="folder of <scene>.npz prediction files")
     p.add_argument(
-        "--gt", required=True, help="TO-Scene variant or split folder (id<N>.npz files), or one file"
+        "--gt", required=True, help="ground truth: a TO-Scene .npz, a Pointcept scene folder, or a folder searched "
+        "recursively for both (a variant or split folder, a `convert --to pointcept` output)"
     )
     p.add_argument(
         "--out", default=None, help="write evaluation.json, confusion_53.csv/.png and summary.txt here"
@@ -49,7 +57,8 @@ def register_evaluate(sub: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--allow-missing",
         action="store_true",
-        help="evaluate only the ground-truth scenes that have a prediction",
+        help="evaluate only the ground-truth scenes that have a prediction (the others are named in a warning "
+        "and the report)",
     )
     p.add_argument(
         "--strict-background",

@@ -27,13 +27,18 @@ from training.evaluation.runner import EvaluationResult
 from training.evaluation.semantic import class_names_53
 
 REPORT_FORMAT = "tabletop.evaluation"
-REPORT_VERSION = 1
+REPORT_VERSION = 2  # 2: 'unpaired' and 'overlapping_instance_scenes'
 
 
 def _fmt(v: float | None, pct: bool = True) -> str:
     if v is None or (isinstance(v, float) and math.isnan(v)):
         return "    -"
     return f"{100 * v:5.1f}" if pct else f"{v:5.3f}"
+
+
+def _listed(names: tuple[str, ...], most: int = 10) -> str:
+    more = f" and {len(names) - most} more (all in evaluation.json)" if len(names) > most else ""
+    return ", ".join(names[:most]) + more
 
 
 def result_dict(result: EvaluationResult) -> dict:
@@ -55,6 +60,11 @@ def result_dict(result: EvaluationResult) -> dict:
             }
             for s in result.scenes
         ],
+        "unpaired": {
+            "missing_predictions": list(result.missing_predictions),
+            "unmatched_predictions": list(result.unmatched_predictions),
+        },
+        "overlapping_instance_scenes": result.overlapping_instances,
         "settings": {
             "instance_classes": list(cfg.classes),
             "min_region_size": cfg.min_region_size,
@@ -94,6 +104,12 @@ def summary_table(result: EvaluationResult) -> str:
             row += f" {_fmt(d['ap'])} {_fmt(d['ap50'])} {_fmt(d['ap25'])} {d['num_gt']:>4} {d['num_pred']:>5}"
         lines.append(row)
     lines.append("(per-class IoU/Acc in the 53-class space; '-' = undefined: no ground truth or prediction)")
+    if result.missing_predictions:
+        lines.append(f"ground truth without a prediction, left out (--allow-missing): "
+                     f"{len(result.missing_predictions)}: {_listed(result.missing_predictions)}")
+    if result.unmatched_predictions:
+        lines.append(f"predictions without ground truth, not scored: {len(result.unmatched_predictions)}: "
+                     f"{_listed(result.unmatched_predictions)}")
     return "\n".join(lines) + "\n"
 
 

@@ -19,39 +19,17 @@ from pathlib import Path
 
 import numpy as np
 
-from loaders.pointcept import is_scene_folder
 from toolkit.config import config_to_dict
 from toolkit.errors import ConfigError, FormatError
 from toolkit.io import ensure_writable_dir, write_json_atomic
-
-_SKIP_DIRS = {"meta_data", "sidecar"}
+from training.scene_files import find_scene_paths, scene_name
 
 
 def scene_inputs(inputs: list[str]) -> list[tuple[str, Path]]:
-    """(name, path) of every scene the inputs name, in order; FormatError on missing or duplicate names."""
-    found: list[Path] = []
-    for text in inputs:
-        p = Path(text)
-        if p.is_file() and p.suffix == ".npz":
-            found.append(p)
-        elif p.is_dir() and is_scene_folder(p):
-            found.append(p)
-        elif p.is_dir():
-            hits = [
-                q
-                for q in sorted(p.rglob("*"))
-                if not (_SKIP_DIRS & {part.lower() for part in q.relative_to(p).parts})
-                and (
-                    (q.is_file() and q.suffix == ".npz" and not is_scene_folder(q.parent))
-                    or is_scene_folder(q)
-                )
-            ]
-            if not hits:
-                raise FormatError(f"{p}: holds no TO-Scene .npz file or Pointcept scene folder")
-            found.extend(hits)
-        else:
-            raise FormatError(f"{p}: not a .npz scene file, a Pointcept scene folder or a folder of scenes")
-    named = [(q.stem if q.is_file() else q.name, q) for q in found]
+    """(name, path) of every scene the inputs name, in order (`training.scene_files`); FormatError on
+    missing or duplicate names."""
+    found = [q for text in inputs for q in find_scene_paths(text)]
+    named = [(scene_name(q), q) for q in found]
     seen: dict[str, Path] = {}
     for name, q in named:
         if name in seen and seen[name] != q:
