@@ -24,23 +24,26 @@ recorded there and restored.
 
 from __future__ import annotations
 
+import contextlib
+import glob
 import os
 import re
+import shutil
 import stat
 import warnings
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
-from tqdm import tqdm
-
 from loaders.names import MAX_NAME_BYTES, NameAllocator, check_inside, sanitise, show, unsafe_reason
 from loaders.ply import read_scene_ply, write_scene_ply
-from loaders.pointcept import is_scene_folder, scene_arrays_from_folder, write_scene_folder
+from loaders.pointcept import folder_labels, is_scene_folder, scene_arrays_from_folder, write_scene_folder
 from loaders.settings import ReadLimits
 from loaders.toscene.reader import FormatWarning, SceneFormatError, emit_warnings, read_scene, validate_arrays
-from toolkit.errors import FormatError
-from toolkit.io import ensure_writable_dir, write_bytes_atomic, write_npz_atomic
+from toolkit.errors import ConfigError, FormatError, OutputError
+from toolkit.io import pid_alive, temporary_owner, write_bytes_atomic, write_json_atomic, write_npz_atomic
+from toolkit.progress import ProgressMode
+from toolkit.progress import progress as progress_bar
 
 FORMATS = ("toscene", "pointcept", "ply")
 _SUFFIX = {"toscene": ".npz", "ply": ".ply", "pointcept": ""}
@@ -69,6 +72,9 @@ class ConvertResult:
     copied_meta_files: int
     destination: Path
     renamed: tuple[tuple[str, str], ...] = ()
+    skipped: tuple[InvalidInput, ...] = ()
+    report: Path | None = None
+    label_map: str | None = None
 
 
 def _file_kind(mode: int) -> str:
@@ -182,15 +188,17 @@ def load_scene(path: str | os.PathLike[str], fmt: str | None = None, limits: Rea
     return SceneData(name, arrays, compressed)
 
 
-def save_scene(scene: SceneData, path: str | os.PathLike[str], fmt: str) -> Path:
-    """Write a scene in `fmt` at `path` (a file, or a folder for Pointcept)."""
+def save_scene(scene: SceneData, path: str | os.PathLike[str], fmt: str, label_map=None) -> Path:
+    """Write a scene in `fmt` at `path` (a file, or a folder for Pointcept with `label_map`, default
+    toscene52; see `loaders.pointcept`)."""
     fmt = _check_format(fmt, "target")
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     if fmt == "toscene":
         return write_npz_atomic(path, scene.arrays, compress=scene.compressed)
     if fmt == "pointcept":
-        return write_scene_folder(path, scene.arrays, name=scene.name, compressed=scene.compressed)
+        return write_scene_folder(path, scene.arrays, name=scene.name, compressed=scene.compressed,
+                                  label_map=label_map)
     return write_scene_ply(path, scene.arrays, compressed=scene.compressed)
 
 
@@ -239,10 +247,181 @@ def plan_outputs(src: Path, dst: Path, items: list[tuple[Path, str, str]]) -> tu
 
 
 def convert_scene(src: str | os.PathLike[str], dst: str | os.PathLike[str], to: str, from_: str | None = None,
-                  limits: ReadLimits | None = None) -> Path:
-    """Convert one scene; `dst` is the output file (or folder for Pointcept)."""
+                  limits: ReadLimits | None = None, label_map: str | os.PathLike[str] | None = None) -> Path:
+    """Convert one scene; `dst` is the output file (or folder for Pointcept). The source is read and
+    validated before anything is written; a Pointcept folder appears whole (staged, then renamed)."""
     _check_format(to, "target")
-    return save_scene(load_scene(src, from_, limits), dst, to)
+    labels = _labels_for(to, label_map)
+    scene = load_scene(src, from_, limits)
+    dst = Path(dst)
+    with _Staging(dst.parent) as staging:
+        if to == "pointcept":
+            stage = staging.new_folder(dst.name)
+            save_scene(scene, stage, to, labels)
+            staging.commit([(stage, dst)])
+        else:
+            staging.make_parent()
+            save_scene(scene, dst, to, labels)
+            staging.keep()
+    return dst
+
+
+def _labels_for(to: str, label_map: str | os.PathLike[str] | None):
+    if to != "pointcept":
+        if label_map is not None:
+            raise ConfigError(f"--label-map applies to --to pointcept only (PLY and TO-Scene keep the raw ids), not "
+                              f"--to {to}")
+        return None
+    return folder_labels(label_map)
+
+
+@dataclass(frozen=True)
+class InvalidInput:
+    """A source scene `convert` could not read: its path and the reason (one line)."""
+
+    path: Path
+    reason: str
+
+    @property
+    def group(self) -> str:
+        """The reason with numbers and listed values blanked, so files with the same problem group."""
+        text = re.sub(r"\[[^\]]*\]", "[...]", self.reason)
+        return re.sub(r"-?\d+(\.\d+)?(e[+-]?\d+)?", "N", text)
+
+
+class ConvertRefused(FormatError):
+    """Some source scenes are invalid and `skip_invalid` was not set: nothing was written.
+
+    `invalid` lists every bad file; `lines()` gives the grouped listing the CLI prints; `str()` is one
+    line naming every bad file.
+    """
+
+    def __init__(self, src: Path, invalid: list[InvalidInput], total: int) -> None:
+        self.src, self.invalid, self.total = src, list(invalid), total
+        summary = "; ".join(f"{_rel(i.path, src)}: {i.reason}" for items in self.groups().values() for i in items)
+        super().__init__(f"{self.headline()}: {summary}")
+
+    def headline(self) -> str:
+        n, ok = len(self.invalid), self.total - len(self.invalid)
+        return (f"{show(self.src)}: {n} of {self.total} scene file(s) invalid, nothing written"
+                + (f" (--skip-invalid converts the other {ok})" if ok else ""))
+
+    def groups(self) -> dict[str, list[InvalidInput]]:
+        out: dict[str, list[InvalidInput]] = {}
+        for item in self.invalid:
+            out.setdefault(item.group, []).append(item)
+        return out
+
+    def lines(self) -> list[str]:
+        """One line for one bad file; else the headline, then per reason group its file count and one line
+        per file with its full reason."""
+        if len(self.invalid) == 1:
+            return [str(self)]
+        out = [self.headline() + ":"]
+        for g, items in self.groups().items():
+            out.append(f"  {g} ({len(items)} file(s)):")
+            out += [f"    {_rel(i.path, self.src)}: {i.reason}" for i in items]
+        return out
+
+
+def _rel(path: Path, root: Path) -> str:
+    try:
+        return show(path.relative_to(root)) if path != root else show(path)
+    except ValueError:
+        return show(path)
+
+
+def _reason(exc: FormatError, path: Path) -> str:
+    if isinstance(exc, SceneFormatError):
+        return "; ".join(exc.problems)
+    text = str(exc)
+    for prefix in (f"{path}: ", f"{show(path)}: "):
+        if text.startswith(prefix):
+            return text[len(prefix):]
+    return text
+
+
+class _Staging:
+    """Output written beside its final place and moved in only when the whole job succeeded.
+
+    Staged folders are `<parent>/<name>.tmp-<pid>` (a crash leaves nothing under the final name, and a
+    later run removes them once this process is gone). Folders created for the output's parents are
+    removed again if the job fails, so a refused run leaves nothing behind.
+    """
+
+    def __init__(self, parent: Path) -> None:
+        self.parent = Path(parent)
+        self.created: list[Path] = []
+        self.stages: list[Path] = []
+        self.moved_aside: list[tuple[Path, Path]] = []
+        self.done = False
+
+    def __enter__(self) -> _Staging:
+        return self
+
+    def make_parent(self) -> None:
+        missing = []
+        p = self.parent
+        while not p.exists() and p != p.parent:
+            missing.append(p)
+            p = p.parent
+        try:
+            self.parent.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise OutputError(f"cannot create the output folder {show(self.parent)}: {exc.strerror or exc}") from exc
+        self.created += missing  # deepest first, as they must be removed
+
+    def new_folder(self, name: str) -> Path:
+        """A fresh staging folder for an output called `name` in the parent (stale ones of dead runs removed)."""
+        self.make_parent()
+        for old in self.parent.glob(f"{glob.escape(name)}.tmp-*"):
+            owner = temporary_owner(old)
+            if owner is not None and not pid_alive(owner) and old.is_dir():
+                shutil.rmtree(old, ignore_errors=True)
+        stage = self.parent / f"{name}.tmp-{os.getpid()}"
+        if stage.exists():
+            shutil.rmtree(stage)
+        try:
+            stage.mkdir()
+        except OSError as exc:
+            raise OutputError(f"cannot write beside {show(self.parent / name)}: {exc.strerror or exc}") from exc
+        self.stages.append(stage)
+        return stage
+
+    def commit(self, moves: list[tuple[Path, Path]]) -> None:
+        """Move each staged path to its target (an existing folder target is replaced as a whole)."""
+        for staged, target in moves:
+            if target.is_dir() and staged.is_dir():
+                aside = target.with_name(f"{target.name}.old.tmp-{os.getpid()}")
+                os.replace(target, aside)
+                self.moved_aside.append((aside, target))
+            target.parent.mkdir(parents=True, exist_ok=True)
+            os.replace(staged, target)
+        for aside, _ in self.moved_aside:
+            shutil.rmtree(aside, ignore_errors=True)
+        self.moved_aside = []
+        self.keep()
+
+    def keep(self) -> None:
+        self.done = True
+
+    def __exit__(self, exc_type, exc, tb) -> None:
+        for stage in self.stages:
+            if stage.exists() and (not self.done or stage.is_dir()):
+                shutil.rmtree(stage, ignore_errors=True)
+        if self.done:
+            return
+        for aside, target in self.moved_aside:  # put back what a failed commit moved aside
+            with contextlib.suppress(OSError):
+                if target.exists():
+                    shutil.rmtree(target, ignore_errors=True)
+                os.replace(aside, target)
+        for d in self.created:
+            with contextlib.suppress(OSError):
+                d.rmdir()
+
+
+REPORT_NAME = "convert_report.json"
 
 
 def convert_dataset(
@@ -250,29 +429,29 @@ def convert_dataset(
     dst: str | os.PathLike[str],
     to: str,
     from_: str | None = None,
-    progress: bool = True,
+    progress: ProgressMode | bool = "auto",
     limits: ReadLimits | None = None,
+    *,
+    label_map: str | os.PathLike[str] | None = None,
+    skip_invalid: bool = False,
 ) -> ConvertResult:
-    """Convert a whole dataset (or one scene) from `src` into `dst` in format `to`."""
+    """Convert a whole dataset (or one scene) from `src` into `dst` in format `to`, all or nothing.
+
+    Every scene is read and validated, and written into a staging folder beside `dst`; only when all
+    succeeded is it moved into place (`dst` renamed whole if it did not exist, else each output moved
+    in). A bad scene stops nothing early: at the end, if any was bad, `ConvertRefused` names them all
+    (grouped by reason) and nothing is left (no `dst`, no staging folder, `dst` as it was if it
+    existed). With `skip_invalid`, the other scenes are converted and `dst/convert_report.json` lists
+    the skipped files with their reasons. `label_map` (Pointcept only): "raw", a built-in map (default
+    toscene52) or a remap file. `progress`: a `toolkit.progress` mode (True = "auto", False = "off").
+    """
     src, dst = Path(src), Path(dst)
     _check_format(to, "target")
+    labels = _labels_for(to, label_map)
     check_source(src)
     fmt = _check_format(from_, "source") if from_ else detect_format(src)
     if src.is_file() or (fmt == "pointcept" and is_scene_folder(src)):
-        name = src.stem if src.is_file() else src.name
-        renamed: tuple[tuple[str, str], ...] = ()
-        if dst.suffix in (".npz", ".ply") or (to == "pointcept" and not dst.exists()):
-            out = dst
-        else:
-            safe = name if unsafe_reason(name, _SUFFIX[to]) is None else sanitise(name, MAX_NAME_BYTES - len(_SUFFIX[to]))
-            out = check_inside(dst, target_path(dst, safe, to))
-            if safe != name:
-                renamed = ((show(src), show(out)),)
-                warnings.warn(f"{show(src)}: {unsafe_reason(name, _SUFFIX[to])}; written as {show(out)}", NameWarning,
-                              stacklevel=2)
-        ensure_writable_dir(out.parent)
-        convert_scene(src, out, to, fmt, limits)
-        return ConvertResult(fmt, to, 1, 0, out, renamed)
+        return _convert_one(src, dst, to, fmt, limits, labels)
     if not src.is_dir():
         raise FormatError(f"{show(src)}: no such file or folder")
     entries = [p for kind, p in _entries(src) if kind == fmt]
@@ -280,7 +459,8 @@ def convert_dataset(
         raise FormatError(f"{src}: no {fmt} scenes found")
     if dst.resolve() == src.resolve():
         raise FormatError(f"{dst}: the destination must differ from the source")
-    ensure_writable_dir(dst)
+    if dst.exists() and not dst.is_dir():
+        raise OutputError(f"output path {show(dst)} exists and is not a folder")
     meta_files = []
     for child in src.iterdir():
         if child.is_dir() and _is_meta(child.name):
@@ -288,17 +468,81 @@ def convert_dataset(
     items = [(p, p.name, "") for p in meta_files]
     items += [(p, p.name if fmt == "pointcept" else p.stem, _SUFFIX[to]) for p in entries]
     outputs, renamed = plan_outputs(src, dst, items)
+    for p in [*meta_files, *entries]:
+        out = check_inside(dst, outputs[p])
+        if p in meta_files or to != "pointcept":
+            clash = out.is_dir()
+        else:
+            clash = out.exists() and not out.is_dir()
+        if clash:
+            raise OutputError(f"{show(out)}: exists and is a {'folder' if out.is_dir() else 'file'}; cannot write a "
+                              f"{'file' if p in meta_files else to + ' scene'} there")
     for source, target in renamed:
         warnings.warn(f"{source}: unsafe output name; written as {target}", NameWarning, stacklevel=2)
-    for p in meta_files:
-        out = check_inside(dst, outputs[p])
-        out.parent.mkdir(parents=True, exist_ok=True)
-        with open(p, "rb") as f:
-            write_bytes_atomic(out, f.read())
-    for p in tqdm(entries, desc=f"convert {fmt} -> {to}", unit="scene", disable=not progress):
-        scene = load_scene(p, fmt, limits)
-        out = check_inside(dst, outputs[p])
-        if (to == "pointcept" and out.is_file()) or (to != "pointcept" and out.is_dir()):
-            raise FormatError(f"{show(out)}: exists and is a {'file' if out.is_file() else 'folder'}; cannot write a {to} scene there")
-        save_scene(scene, out, to)
-    return ConvertResult(fmt, to, len(entries), len(meta_files), dst, tuple(renamed))
+    existed = dst.exists()
+    invalid: list[InvalidInput] = []
+    with _Staging(dst.parent) as staging:
+        stage = staging.new_folder(dst.name)
+        staged = {p: stage / outputs[p].relative_to(dst) for p in [*meta_files, *entries]}
+        for p in meta_files:
+            staged[p].parent.mkdir(parents=True, exist_ok=True)
+            with open(p, "rb") as f:
+                write_bytes_atomic(staged[p], f.read())
+        with progress_bar(entries, desc=f"convert {fmt} -> {to}", unit="scene", mode=progress) as bar:
+            for p in bar:
+                try:
+                    scene = load_scene(p, fmt, limits)
+                except FormatError as exc:
+                    invalid.append(InvalidInput(p, _reason(exc, p)))
+                    continue
+                save_scene(scene, staged[p], to, labels)
+        if invalid and not skip_invalid:
+            raise ConvertRefused(src, invalid, len(entries))
+        if len(invalid) == len(entries):
+            raise ConvertRefused(src, invalid, len(entries))
+        report = None
+        if skip_invalid:
+            report = dst / REPORT_NAME
+            write_json_atomic(stage / REPORT_NAME, {
+                "format": "tabletop.convert_report",
+                "source": show(src),
+                "source_format": fmt,
+                "target_format": to,
+                "label_map": None if labels is None else labels.name,
+                "converted": len(entries) - len(invalid),
+                "skipped": [{"path": _rel(i.path, src), "reason": i.reason} for i in invalid],
+                "meta_data_files": len(meta_files),
+                "note": "split lists in meta_data are copied as they are and may still name skipped scenes",
+            })
+        if not existed:
+            staging.commit([(stage, dst)])
+        else:
+            done = [p for p in [*meta_files, *entries] if staged[p].exists()]
+            moves = [(staged[p], outputs[p]) for p in done]
+            if report is not None:
+                moves.append((stage / REPORT_NAME, report))
+            staging.commit(moves)
+    return ConvertResult(fmt, to, len(entries) - len(invalid), len(meta_files), dst, tuple(renamed),
+                         skipped=tuple(invalid), report=report,
+                         label_map=None if labels is None else labels.name)
+
+
+def _convert_one(src: Path, dst: Path, to: str, fmt: str, limits: ReadLimits | None, labels) -> ConvertResult:
+    name = src.stem if src.is_file() else src.name
+    renamed: tuple[tuple[str, str], ...] = ()
+    if dst.suffix in (".npz", ".ply") or (to == "pointcept" and not dst.exists()):
+        out = dst
+    else:
+        safe = name if unsafe_reason(name, _SUFFIX[to]) is None else sanitise(name, MAX_NAME_BYTES - len(_SUFFIX[to]))
+        out = check_inside(dst, target_path(dst, safe, to))
+        if safe != name:
+            renamed = ((show(src), show(out)),)
+            warnings.warn(f"{show(src)}: {unsafe_reason(name, _SUFFIX[to])}; written as {show(out)}", NameWarning,
+                          stacklevel=3)
+    if out.parent.exists() and not out.parent.is_dir():
+        raise OutputError(f"output path {show(out.parent)} exists and is not a folder")
+    if (to == "pointcept" and out.exists() and not out.is_dir()) or (to != "pointcept" and out.is_dir()):
+        raise OutputError(f"{show(out)}: exists and is a {'file' if out.is_file() else 'folder'}; cannot write a "
+                          f"{to} scene there")
+    convert_scene(src, out, to, fmt, limits, labels)
+    return ConvertResult(fmt, to, 1, 0, out, renamed, label_map=None if labels is None else labels.name)

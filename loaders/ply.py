@@ -3,15 +3,16 @@
 `write_ply` writes binary little-endian PLY; `read_ply` reads binary (either endianness) and ascii
 files with scalar properties, and list properties of constant length (triangle faces).
 
-Scene PLY files (ScanNet style): one `vertex` element with `x y z red green blue` and, for labelled
-scenes, `label` (raw TO-Scene semantic id) and `instance`; optional `nx ny nz` (normals) and one
+Scene PLY files (ScanNet style): one `vertex` element with `x y z`, `uchar red green blue` (0-255)
+and, for labelled scenes, `int label` (raw TO-Scene semantic id) and `int instance` (0 background); optional `nx ny nz` (normals) and one
 property per other 1-D extra key; one `bbox` element (`cx cy cz dx dy dz class_id`) for labelled
 scenes. An extra key whose name is not a safe PLY property name (ASCII letters, digits, `_ . + -`,
 at most 64 characters) or equals a built-in column (`x`, `red`, `label`, `instance`, `nx`, ...) is
 written as `extra_<sanitised key>` (unique, with a `_2`, `_3`... suffix) with a `PlyNameWarning`;
 the comment maps it back. A `comment toscene {...}` line records the original dtypes, key order and compression, so
 `PLY -> TO-Scene` restores every array bitwise. Dtype changes inside the PLY (restored on the way
-back): float16 -> float, 64-bit integers -> int/uint (or double when a value needs more than 32
+back): colours -> uchar (non-integral float colours also go, exactly, into `toscene_red/green/blue`
+properties of their own float type), labels -> int, float16 -> float, 64-bit integers -> int/uint (or double when a value needs more than 32
 bits; exact below 2**53, refused beyond), bool -> uchar, any
 byte order -> little-endian. Foreign PLY files (no toscene comment) read as xyz float32, colour
 uint8, label/instance int32, and their boxes are computed from the labels.
@@ -45,7 +46,10 @@ _MAX_ELEMENTS = 200_000_000
 MAX_COLUMNS = 16
 _SAFE_NAME = re.compile(r"[A-Za-z0-9_][A-Za-z0-9_.+\-]{0,63}")
 #: Vertex property names with a meaning in scene PLY files (an extra key may not take them).
-BUILTIN_COLUMNS = ("x", "y", "z", "red", "green", "blue", "alpha", "label", "instance", "nx", "ny", "nz")
+BUILTIN_COLUMNS = ("x", "y", "z", "red", "green", "blue", "alpha", "label", "instance", "nx", "ny", "nz",
+                   "toscene_red", "toscene_green", "toscene_blue")
+#: Properties holding the exact source colours when they are not integers (red/green/blue are uchar).
+EXACT_COLOR_COLUMNS = ("toscene_red", "toscene_green", "toscene_blue")
 
 
 class PlyNameWarning(FormatWarning):
@@ -229,16 +233,27 @@ def _fit(arr: np.ndarray, where: str) -> np.ndarray:
     return out
 
 
+def _as_int(arr: np.ndarray, where: str) -> np.ndarray:
+    """Labels as PLY `int` (int32); validated labels always fit, anything else is a FormatError."""
+    out = arr.astype("<i4")
+    if not np.array_equal(out.astype(arr.dtype), arr):
+        raise FormatError(f"{where}: values of dtype {arr.dtype} do not fit PLY type int")
+    return out
+
+
 def write_scene_ply(path: str | os.PathLike[str], arrays: Mapping[str, np.ndarray], compressed: bool = False) -> Path:
     """A scene (TO-Scene key names, any dtypes) as a PLY file that restores bitwise."""
     path = Path(path)
     xyz, color = arrays["xyz"], arrays["color"]
     cols: list[tuple[str, np.ndarray]] = [(a, _fit(xyz[:, i], f"{path} xyz")) for i, a in enumerate("xyz")]
-    cols += [(c, _fit(color[:, i], f"{path} color")) for i, c in enumerate(("red", "green", "blue"))]
-    if "semantic_label" in arrays:
-        cols.append(("label", _fit(arrays["semantic_label"], f"{path} semantic_label")))
-    if "instance_label" in arrays:
-        cols.append(("instance", _fit(arrays["instance_label"], f"{path} instance_label")))
+    rgb = np.rint(color.astype(np.float64)).astype(np.uint8)  # validated: 0-255
+    cols += [(c, rgb[:, i]) for i, c in enumerate(("red", "green", "blue"))]
+    exact_color = not np.array_equal(rgb.astype(color.dtype), color)
+    if exact_color:  # non-integral float colours: the exact values ride along for the way back
+        cols += [(c, _fit(color[:, i], f"{path} color")) for i, c in enumerate(EXACT_COLOR_COLUMNS)]
+    for key, prop in (("semantic_label", "label"), ("instance_label", "instance")):
+        if key in arrays:
+            cols.append((prop, _as_int(arrays[key], f"{path} {key}")))
     props = extra_property_names(arrays)
     for key, arr in arrays.items():
         if key in ("xyz", "color", "semantic_label", "instance_label", "bbox"):
@@ -272,6 +287,8 @@ def write_scene_ply(path: str | os.PathLike[str], arrays: Mapping[str, np.ndarra
         "shapes": {k: list(v.shape) for k, v in arrays.items() if k == "bbox"},
         "compressed": bool(compressed),
     }
+    if exact_color:
+        meta["exact_color"] = list(EXACT_COLOR_COLUMNS)
     renamed = {k: v[0] for k, v in props.items() if arrays[k].ndim == 1 and v != (k,)}
     if renamed:
         meta["props"] = renamed
@@ -368,7 +385,12 @@ def _read_scene_ply(path: Path) -> tuple[dict[str, np.ndarray], bool]:
         arrays["instance_label"] = v["instance"]
     if {"nx", "ny", "nz"} <= names:
         arrays["normal"] = np.stack([v["nx"], v["ny"], v["nz"]], axis=1)
-    known = {"x", "y", "z", "red", "green", "blue", "alpha", "label", "instance", "nx", "ny", "nz"}
+    known = set(BUILTIN_COLUMNS)
+    if meta is not None and meta.get("exact_color"):
+        if not set(EXACT_COLOR_COLUMNS) <= names:
+            raise FormatError(f"{path}: the toscene comment records exact colours but properties "
+                              f"{', '.join(EXACT_COLOR_COLUMNS)} are missing")
+        arrays["color"] = np.stack([v[c] for c in EXACT_COLOR_COLUMNS], axis=1)
     if "bbox" in elements:
         b = elements["bbox"]
         missing = [n for n in _BOX_NAMES if n not in (b.dtype.names or ())]

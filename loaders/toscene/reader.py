@@ -16,9 +16,13 @@ FIFOs and devices (never opened), missing keys, shape mismatches,
 NaN/inf, non-integral labels, ids outside the taxonomy (0, NYU40 1-40, tabletop 41-93 without 91),
 colours outside 0-255, and bbox rows inconsistent with the instances.
 
-Extra-key policy: an unexpected extra numeric key (e.g. `normal`) is kept in `scene.extras` and
-reported with an `ExtraKeyWarning`; with `strict=True` it is an error. Degenerate (zero-extent)
-boxes, which released files contain, are accepted with a `FormatWarning`.
+Extra-key policy: every extra numeric key is kept in `scene.extras`. Keys this project writes
+itself (`KNOWN_EXTRA_KEYS`: `normal`, which `tabletop fuse` writes) are checked (shape, finite values)
+and read silently; any other extra key is reported with an `ExtraKeyWarning`. With `strict=True`
+(a pure TO-Scene file is wanted) every extra key, known or not, is an error. Degenerate
+(zero-extent) boxes, which released files contain, are accepted with a `FormatWarning`; a bbox
+with rows must have a floating-point dtype (an integer-typed bbox has lost its centres and extents
+to truncation: refused, naming the dtype).
 
 bbox consistency: an instance is "boxed" when its class is a tabletop class, or one of the 18 ScanNet
 furniture classes if any box in the file has such a class (TO_ScanNet). Boxed instances, ascending
@@ -49,6 +53,12 @@ LABELLED_KEYS = ("xyz", "color", "semantic_label", "instance_label", "bbox")
 TEST_KEYS = ("xyz", "color")
 #: Default limit on points per file (checked before reading; `loaders.settings.ReadLimits`).
 MAX_POINTS = DEFAULT_LIMITS.max_points
+#: Extra keys this project's own commands write (`tabletop fuse`: unit normals), with the shape they
+#: must have ("N" = the number of points); they are validated and read without an ExtraKeyWarning.
+#: A command that writes a new key must register it here.
+KNOWN_EXTRA_KEYS: Mapping[str, tuple[str, str]] = MappingProxyType({
+    "normal": ("(N, 3)", "per-point normals (unit vectors) in the xyz frame, written by `tabletop fuse`"),
+})
 #: The 18 ScanNet furniture classes that TO_ScanNet boxes (SCANNET_TRAIN_IDS without wall and floor).
 SCANNET_BOX_IDS: tuple[int, ...] = tuple(i for i in SCANNET_TRAIN_IDS if i not in (1, 2))
 
@@ -238,7 +248,7 @@ def validate_arrays(
                 problems.append(
                     f"missing key {k!r} (a labelled file has {', '.join(LABELLED_KEYS)}; a test-split file only xyz, color)"
                 )
-    extra = [k for k in keys if k not in LABELLED_KEYS]
+    extra = [k for k in keys if k not in LABELLED_KEYS and (strict or k not in KNOWN_EXTRA_KEYS)]
     if extra:
         msg = f"unexpected extra key(s) {extra} (TO-Scene files hold {', '.join(LABELLED_KEYS)})"
         (problems if strict else notes).append(msg)
@@ -252,6 +262,15 @@ def validate_arrays(
             if not np.all(np.isfinite(xyz)):
                 bad = int(np.count_nonzero(~np.isfinite(xyz).all(axis=1)))
                 problems.append(f"'xyz': contains NaN or inf ({bad} point(s))")
+    normal = arrays.get("normal")
+    if normal is not None and n is not None:
+        if normal.shape != (n, 3):
+            problems.append(f"'normal': expected shape ({n}, 3) to match xyz (a known key: "
+                            f"{KNOWN_EXTRA_KEYS['normal'][1]}), got {normal.shape}")
+        elif normal.dtype.kind != "f":
+            problems.append(f"'normal': dtype {normal.dtype}, expected a floating-point dtype (unit vectors)")
+        elif not np.all(np.isfinite(normal)):
+            problems.append("'normal': contains NaN or inf")
     color = arrays.get("color")
     if color is not None and n is not None:
         if color.shape != (n, 3):
@@ -286,6 +305,9 @@ def validate_arrays(
             box_ok = True
         elif bbox.ndim != 2 or bbox.shape[1] != 7:
             problems.append(f"'bbox': expected shape (K, 7), got {bbox.shape}")
+        elif bbox.dtype.kind != "f":
+            problems.append(f"'bbox': dtype {bbox.dtype}, expected a floating-point dtype (float32 or float64: "
+                            f"centres and extents in metres; an integer bbox has lost them to truncation)")
         elif not np.all(np.isfinite(bbox)):
             problems.append("'bbox': contains NaN or inf")
         elif (bbox[:, 3:6] < 0).any():

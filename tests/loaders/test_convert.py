@@ -2,12 +2,14 @@ import argparse
 import contextlib
 import subprocess
 import sys
+import warnings
 
 import numpy as np
 import pytest
 from loaders_testdata import build_dataset, scene_arrays
 
 from loaders.cli import register_convert
+from loaders.label_maps import builtin_map
 from loaders.convert import convert_dataset, convert_scene, detect_format, load_scene
 from loaders.ply import read_ply, read_scene_ply, write_ply
 from loaders.pointcept import read_scene_folder
@@ -42,7 +44,8 @@ def test_scene_round_trip_is_bitwise(tmp_path, via, variant, compress):
         arrays["color"] = arrays["color"] * 0.5 + 0.25  # non-integral float colours survive too
         arrays["normal"] = np.random.default_rng(0).normal(size=(3000, 3)).astype(np.float32)
     src = write_npz_atomic(tmp_path / "id7.npz", arrays, compress=compress)
-    with pytest.warns(ExtraKeyWarning, match="normal") if variant == 1 else contextlib.nullcontext():
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", ExtraKeyWarning)  # normal is a key the project writes: no warning
         mid = convert_scene(src, tmp_path / ("id7" if via == "pointcept" else "id7.ply"), to=via)
         back = convert_scene(mid, tmp_path / "back" / "id7.npz", to="toscene")
     with np.load(back, allow_pickle=False) as z:
@@ -50,9 +53,11 @@ def test_scene_round_trip_is_bitwise(tmp_path, via, variant, compress):
     assert back.read_bytes() == src.read_bytes()  # even the archive bytes
     if via == "pointcept":
         stored, meta = read_scene_folder(mid)
-        assert stored["segment"].dtype == np.int32 and np.array_equal(stored["segment"], arrays["semantic_label"])
-        assert stored["coord"].dtype == (np.float64 if variant == 1 else np.float32)
-        assert meta["dtypes"]["xyz"] == arrays["xyz"].dtype.str
+        expected = builtin_map("toscene52").encode(arrays["semantic_label"])  # the default label map
+        assert stored["segment"].dtype == np.int32 and np.array_equal(stored["segment"], expected)
+        assert stored["coord"].dtype == np.float32 and stored["color"].dtype == np.float32
+        assert ("toscene_xyz" in stored) == (variant == 1)  # float64 finer than float32: exact copy kept aside
+        assert meta["dtypes"]["xyz"] == arrays["xyz"].dtype.str and meta["label_map"]["name"] == "toscene52"
     else:
         elements, _ = read_ply(mid)
         v = elements["vertex"]

@@ -42,13 +42,56 @@ def test_test_split_file_has_no_labels(tmp_path):
 
 def test_extra_key_warns_by_default_and_fails_when_strict(tmp_path):
     a = scene_arrays(n=100)
-    a["normal"] = np.zeros((100, 3), np.float32)
+    a["curvature"] = np.zeros(100, np.float32)
     p = _write(tmp_path, a)
-    with pytest.warns(ExtraKeyWarning, match="normal"):
+    with pytest.warns(ExtraKeyWarning, match="curvature"):
         scene = read_scene(p)
-    assert set(scene.extras) == {"normal"}
+    assert set(scene.extras) == {"curvature"}
+    with pytest.raises(FormatError, match="unexpected extra key.*curvature"):
+        read_scene(p, strict=True)
+
+
+def test_keys_the_project_writes_read_without_warning_and_are_checked(tmp_path):
+    """Issue 20: `fuse` writes `normal`; `convert` and `view` read it without an extra-key warning, an
+    unknown key beside it still warns, a malformed known key is refused, and strict still refuses it."""
+    a = scene_arrays(n=100)
+    a["normal"] = np.tile(np.float32([0, 0, 1]), (100, 1))
+    p = _write(tmp_path, a)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        scene = read_scene(p)
+    assert np.array_equal(scene.extras["normal"], a["normal"])
     with pytest.raises(FormatError, match="unexpected extra key.*normal"):
         read_scene(p, strict=True)
+    a["other"] = np.zeros(100, np.int16)
+    with pytest.warns(ExtraKeyWarning, match=r"\['other'\]"):
+        read_scene(_write(tmp_path, a, "id2.npz"))
+    for bad, match in [(np.zeros((100, 2), np.float32), r"'normal': expected shape \(100, 3\)"),
+                       (np.zeros((100, 3), np.int32), "'normal': dtype int32, expected a floating-point"),
+                       (np.full((100, 3), np.nan, np.float32), "'normal': contains NaN")]:
+        b = scene_arrays(n=100)
+        b["normal"] = bad
+        with pytest.raises(FormatError, match=match):
+            read_scene(_write(tmp_path, b, "id3.npz"))
+
+
+def test_integer_typed_bbox_is_refused_naming_the_dtype(tmp_path):
+    """Issue 21 finding 8: a bbox cast to uint8 truncates centres and extents to whole metres (every box
+    degenerate) and passed with only a warning; it is refused, naming file, field and expected dtype."""
+    a = scene_arrays(n=300, k=3)
+    for dtype in (np.uint8, np.int32, np.int64):
+        a["bbox"] = a["bbox"].astype(dtype)
+        p = _write(tmp_path, a, f"id_{np.dtype(dtype).name}.npz")
+        with pytest.raises(FormatError) as info:
+            read_scene(p)
+        msg = str(info.value)
+        assert str(p) in msg and f"'bbox': dtype {np.dtype(dtype).name}, expected a floating-point dtype" in msg
+    a["bbox"] = scene_arrays(n=300, k=3)["bbox"].astype(np.float64)  # float64 boxes stay fine
+    assert read_scene(_write(tmp_path, a, "id_f8.npz")).bbox.dtype == np.float32
+    a["bbox"] = np.zeros((0, 7), np.int64)  # no rows: nothing to misread
+    a["instance_label"][:] = 0
+    a["semantic_label"][:] = 7
+    assert len(read_scene(_write(tmp_path, a, "id_empty.npz")).bbox) == 0
 
 
 def test_degenerate_box_is_a_warning(tmp_path):
