@@ -9,6 +9,7 @@ so it does not matter how the scenes were split between processes or runs:
     DIR/failures.jsonl      the failed scenes and why (every attempt's reason)
     DIR/dataset_card.json   counts, class histograms (objects and points), settings and versions
     DIR/README.md           the same card for people
+    DIR/thumbnails.png      the first scenes' clouds on a grid (linked from README.md)
 
 Per-scene seconds live in the scene's sidecar `timing.json`, written before its done marker.
 """
@@ -31,6 +32,9 @@ FAILURES = "failures.jsonl"
 CARD_JSON = "dataset_card.json"
 CARD_README = "README.md"
 TIMING = "timing.json"
+THUMBNAILS = "thumbnails.png"
+#: Scenes shown in thumbnails.png (the first finished ones, by index).
+THUMBNAIL_SCENES = 8
 
 
 def sha256_of(path: Path) -> str:
@@ -151,6 +155,8 @@ def card_readme(card: dict[str, Any]) -> str:
              f"- sensor: {card['sensor']['camera']}, noise {card['sensor']['noise']}, {card['sensor']['views']} views "
              f"({card['sensor']['trajectory']}); fusion voxel {card['fusion']['voxel_size']} m, {card['fusion']['labels']} labels",
              "", "| mesh source | objects | licences |", "|---|---:|---|"]
+    if card.get("thumbnails"):
+        lines[-3:-3] = ["", f"![the first scenes: fused clouds]({card['thumbnails']})"]
     for src in card.get("sources", []):
         lic = ", ".join(f"{k} ({v})" for k, v in src["licenses"].items())
         lines.append(f"| {src['source']} | {src['objects']} | {lic} |")
@@ -168,6 +174,31 @@ def card_readme(card: dict[str, Any]) -> str:
         lines.append(f"| {name} | {n} | {n / total:.3f} | {'' if tgt is None else f'{tgt:.3f}'} | {pts.get(name, 0):,} |")
     lines += ["", card["format_notes"], "", f"License: {card['license']}", ""]
     return "\n".join(lines)
+
+
+def write_thumbnails(root: Path, paths, jobs, count: int = THUMBNAIL_SCENES) -> str | None:
+    """DIR/thumbnails.png: the clouds of the first `count` finished scenes rendered offscreen
+    (`toolkit.vis.pictures.thumbnail_grid`), captioned "id<N> (<split>)"; returns its name relative to
+    DIR, or None (and no file) when no scene is finished. Deterministic: same clouds, same bytes."""
+    from toolkit.vis.pictures import CloudArrays, thumbnail_grid
+    from toolkit.vis.sheet import write_png
+
+    items = []
+    for job in jobs:
+        if len(items) >= count:
+            break
+        if not paths.done_marker(job).exists():
+            continue
+        with np.load(paths.cloud(job), allow_pickle=False) as z:
+            labels = {k: z[k] for k in ("semantic_label", "instance_label") if k in z.files}
+            cloud = CloudArrays(z["xyz"], z["color"], labels.get("semantic_label"), labels.get("instance_label"))
+        items.append((f"{job.scene_id} ({job.split})", cloud))
+    target = root / THUMBNAILS
+    if not items:
+        target.unlink(missing_ok=True)
+        return None
+    write_png(target, thumbnail_grid(items, title=f"the first {len(items)} scenes (fused clouds)"))
+    return THUMBNAILS
 
 
 def write_card(root: Path, card: dict[str, Any]) -> None:

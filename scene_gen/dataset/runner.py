@@ -13,6 +13,7 @@ Output layout under the dataset root DIR (variant "vanilla" shown):
     DIR/manifest.jsonl                            per scene: seed, split, status, sha256 of its files, seconds
     DIR/failures.jsonl                            scenes whose every attempt failed, and why
     DIR/dataset_card.json, DIR/README.md          counts, class histograms, settings, versions, license
+    DIR/thumbnails.png                            the first scenes' clouds on a grid, linked from README.md
 
 A scene is finished once its `scene.json` exists (it is written last); a rerun skips finished
 scenes, so an interrupted run resumes. Scene k's seed is derive_seed(run seed, "scene", k).
@@ -39,11 +40,13 @@ from scene_gen.dataset.bookkeeping import (
     CARD_README,
     FAILURES,
     MANIFEST,
+    THUMBNAILS,
     TIMING,
     dataset_card,
     reason_kind,
     write_card,
     write_records,
+    write_thumbnails,
 )
 from scene_gen.dataset.config import GenerateConfig
 from scene_gen.dataset.run_lock import run_lock
@@ -223,7 +226,7 @@ class DatasetPaths:
     def owned(self) -> list[Path]:
         """What a run owns under the root (removed by --overwrite)."""
         return [self.root / RUN_FILE, self.root / self.folder, self.root / "meta_data", self.root / "sidecar",
-                *(self.root / name for name in (MANIFEST, FAILURES, CARD_JSON, CARD_README))]
+                *(self.root / name for name in (MANIFEST, FAILURES, CARD_JSON, CARD_README, THUMBNAILS))]
 
 
 # ----------------------------------------------------------------------------------------- writing
@@ -518,7 +521,9 @@ def _generate_locked(root: Path, num_scenes: int, seed: int, cfg: GenerateConfig
     try:
         point_histogram = finalize(paths, jobs, cfg)
         write_records(root, paths, jobs, failures)
-        write_card(root, dataset_card(paths, jobs, record, _versions(), point_histogram))
+        card = dataset_card(paths, jobs, record, _versions(), point_histogram)
+        card["thumbnails"] = write_thumbnails(root, paths, jobs)  # DIR/thumbnails.png, linked from README.md
+        write_card(root, card)
     except OutputError as exc:
         stopped = stopped or exc
     except OSError as exc:  # e.g. inodes run out in a split list's mkdir

@@ -457,11 +457,16 @@ def run_view(args: argparse.Namespace) -> int:
     from toolkit.vis.rerun_log import open_recording
 
     save = Path(args.save) if args.save else None
-    if save is None and not args.spawn:
+    png = Path(args.png) if getattr(args, "png", None) else None
+    if save is None and not args.spawn and png is None:
         raise ConfigError("nothing to show the recording in: pass --save FILE.rrd to write it (servers have no "
-                          "viewer), or --spawn to open the rerun viewer")
+                          "viewer), --spawn to open the rerun viewer, or --png FILE.png for a contact sheet")
     if save is not None:
         check_save_path(save)
+    if png is not None:
+        from scene_gen.dataset.view_png import check_png_path
+
+        check_png_path(png)
     if args.no_views and args.max_views is not None:
         raise ConfigError("--no-views and --max-views exclude each other")
     max_views = 0 if args.no_views else args.max_views
@@ -469,6 +474,13 @@ def run_view(args: argparse.Namespace) -> int:
     for note in source.notes:
         print(f"note: {note}", file=sys.stderr)
     inputs = load_inputs(source)
+    if png is not None:  # scene_gen.dataset.view_png: RGB/depth/instances of a few views and the cloud, as a PNG
+        from scene_gen.dataset.view_png import write_scene_png
+
+        size, shown, seconds = write_scene_png(inputs, png, max_views)
+        print(f"wrote {png}: scene {source.name}, {shown} views and the cloud, {size / 1024:.0f} KB in {seconds:.1f} s")
+        if save is None and not args.spawn:
+            return 0
     with open_recording(save, spawn=args.spawn, recording_id=f"tabletop-view-{source.name}") as rec:
         summary = log_view(rec, inputs, max_views)
     parts = [f"{summary.meshes} meshes", f"{summary.cameras} cameras ({summary.rendered} with images)",
@@ -493,6 +505,9 @@ def register_view(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--scene", default=None, metavar="ID", help="scene of a dataset folder: id3 (or 3)")
     p.add_argument("--save", default=None, metavar="FILE.rrd", help="write the recording to this file (atomically)")
     p.add_argument("--spawn", action="store_true", help="open the rerun viewer (needs a display)")
+    p.add_argument("--png", default=None, metavar="FILE.png",
+                   help="write a contact sheet instead (or as well): RGB, depth and instances of a few views "
+                        "(--max-views, default 3) and the cloud by RGB, class and instance, rendered offscreen")
     p.add_argument("--no-views", action="store_true", help="no re-rendered images (camera poses are still shown)")
     p.add_argument("--max-views", type=_non_negative_int, default=None, metavar="N",
                    help="re-render images for the first N views only (default: all)")
