@@ -18,7 +18,7 @@ from test_rgbd_frames import write_redwood_folder, write_tum_folder
 
 from loaders.ply import read_scene_ply
 from loaders.toscene.reader import ExtraKeyWarning, read_scene
-from scene_gen.fusion.cli import fuse_frames
+from scene_gen.fusion.cli import TRANSFORM_KEY, fuse_frames
 from scene_gen.fusion.frames import read_frames, write_frames
 from scene_gen.fusion.tsdf import TsdfSettings, fuse_views
 from scene_gen.scenes.room import BOX_ID, CEILING_ID, SHELVES_ID
@@ -52,8 +52,9 @@ def reference(scanned):
     return fuse_views(scanned[1], TsdfSettings())
 
 
-def _fuse_cli(capsys, folder: Path, out: Path, *extra: str) -> tuple[dict[str, np.ndarray], str]:
-    rc = main(["fuse", str(folder), "--out", str(out), "--quiet", *extra])
+def _fuse_cli(capsys, folder: Path, out: Path, *extra: str, level: bool = False) -> tuple[dict[str, np.ndarray], str]:
+    """Run `tabletop fuse` (by default with --no-level: these tests compare with fusion in the world frame)."""
+    rc = main(["fuse", str(folder), "--out", str(out), "--no-progress", *([] if level else ["--no-level"]), *extra])
     captured = capsys.readouterr()
     assert rc == 0, captured.err
     with np.load(out) as z:
@@ -90,10 +91,13 @@ def test_tabletop_layout_fuses_byte_identically_to_in_memory(scanned, reference,
         assert w.camera.intrinsics == v.camera.intrinsics
     arrays, out = _fuse_cli(capsys, tmp_path / "frames", tmp_path / "out.npz", "--ply", str(tmp_path / "out.ply"))
     _assert_same_cloud(arrays, reference, exact=True)
-    assert list(arrays) == ["xyz", "color", "normal"]
+    assert list(arrays) == ["xyz", "color", "normal", TRANSFORM_KEY]
+    assert arrays[TRANSFORM_KEY].dtype == np.float64 and np.array_equal(arrays[TRANSFORM_KEY], np.eye(4))  # --no-level
     assert "fused 4 frame(s)" in out and "0 skipped with no valid depth" in out and f"{len(reference.xyz)} points" in out
-    # a TO-Scene test-split file (normal: an extra key) and a PLY of the same points
-    with pytest.warns(ExtraKeyWarning):
+    assert "level: off (--no-level)" in out
+    # a TO-Scene test-split file (normal and the transform: extra keys) and a PLY of the same points
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", ExtraKeyWarning)  # whether the reader knows fuse's keys is the reader's test
         scene = read_scene(tmp_path / "out.npz")
     assert not scene.has_labels and np.array_equal(scene.xyz, reference.xyz)
     assert np.array_equal(scene.extras["normal"], reference.normal)
@@ -119,6 +123,7 @@ def test_tum_layout_equals_fusion_of_the_quantised_views(scanned, tmp_path, caps
     spec = write_tum_folder(measured, tmp_path / "tum")
     arrays, out = _fuse_cli(capsys, tmp_path / "tum", tmp_path / "tum.npz", "--intrinsics", str(spec))
     assert "layout tum, depth scale 5000/m" in out and "note: 1 of 5 colour image(s)" in out
+    assert f"intrinsics: file {spec} (424x240" in out and f"trajectory: {tmp_path / 'tum/groundtruth.txt'}" in out
     _assert_same_cloud(arrays, fuse_views([_quantised(v, 5000.0) for v in measured]), exact=False)
 
 
@@ -127,6 +132,7 @@ def test_redwood_layout_equals_fusion_of_the_quantised_views(scanned, tmp_path, 
     write_redwood_folder(measured, tmp_path / "rw")
     arrays, out = _fuse_cli(capsys, tmp_path / "rw", tmp_path / "rw.npz")
     assert "layout redwood, depth scale 1000/m" in out
+    assert f"intrinsics: file {tmp_path / 'rw/camera_intrinsic.json'}" in out and "trajectory.log" in out
     _assert_same_cloud(arrays, fuse_views([_quantised(v, 1000.0) for v in measured]), exact=False)
 
 
@@ -214,7 +220,8 @@ def test_progress_bar_for_more_than_ten_frames(tmp_path, capsys):
     with np.load(tmp_path / "p.npz") as z:
         assert len(z["xyz"]) > 100 and np.allclose(z["xyz"][:, 2], 0.0, atol=1e-3)
     assert main(["fuse", str(tmp_path / "p"), "--out", str(tmp_path / "q.npz"), "--voxel", "0.01", "--quiet"]) == 0
-    assert capsys.readouterr().err == ""
+    quiet = capsys.readouterr()
+    assert quiet.err == "" and quiet.out == ""  # --quiet: no progress and no summary
 
 
 def test_frames_beyond_depth_max_are_left_out_not_a_crash(tmp_path, capsys):

@@ -1,0 +1,207 @@
+"""Issue 20, Done-when 3: a real-frames folder laid out as Open3D's Redwood samples fuses levelled.
+
+The folder is rendered by the project's own sensor (raycast renderer, D435i noise) from a composed scene
+with its room (floor, walls, ceiling), then moved into a Redwood-like trajectory frame: floor along -y at
+y = 0.13, turned 37 degrees about the vertical. It holds color/*.jpg, depth/*.png (uint16 mm), two *.log
+files (the trajectory and a drifted odometry log of the same format) and its intrinsics under a
+non-standard name (`intrinsic_d435i.json`, written by Open3D). The checks of the levelled cloud use the
+ground truth (the scene's own floor) and a plain least-squares fit, not the levelling code.
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import pytest
+from PIL import Image
+from scipy.spatial.transform import Rotation
+
+from scene_gen.dataset.config import resolve_generate_config
+from scene_gen.fusion.cli import TRANSFORM_KEY
+from scene_gen.scenes.compose import compose_scene
+from scene_gen.sensor.config import SensorConfig
+from scene_gen.sensor.scan import scan_scene
+from toolkit.cli.main import main
+
+SMALL = ("sensor.width=424", "sensor.height=240")
+FLOOR_Y = 0.13
+
+
+def redwood_frame() -> np.ndarray:
+    """T_trajectory_from_world: world +z -> trajectory -y, the floor z = 0 -> the plane y = 0.13, a yaw of 37 deg."""
+    T = np.eye(4)
+    T[:3, :3] = Rotation.from_euler("x", 90, degrees=True).as_matrix() @ Rotation.from_euler("z", 37, degrees=True).as_matrix()
+    T[:3, 3] = (0.42, FLOOR_Y, -1.3)
+    return T
+
+
+def write_log(path: Path, poses) -> None:
+    """A Redwood / Open3D .log: per frame 'i i i+1' then the 4 rows of T_world_from_camera."""
+    lines = []
+    for i, T in enumerate(poses):
+        lines.append(f"{i} {i} {i + 1}")
+        lines += [" ".join(f"{float(x):.10f}" for x in row) for row in T]
+    path.write_text("\n".join(lines) + "\n")
+
+
+def write_real_folder(views, folder: Path, T_traj_from_world: np.ndarray) -> dict[str, Path]:
+    """Redwood layout: color/*.jpg, depth/*.png (mm), trajectory.log, odometry.log, intrinsic_d435i.json."""
+    import open3d as o3d
+
+    (folder / "color").mkdir(parents=True)
+    (folder / "depth").mkdir()
+    poses = []
+    for i, v in enumerate(views):
+        Image.fromarray(v.color).save(folder / f"color/{i:06d}.jpg", quality=95)
+        raw = np.rint(v.depth.astype(np.float64) * 1000.0).astype(np.uint16)
+        Image.fromarray(raw).save(folder / f"depth/{i:06d}.png")
+        poses.append(T_traj_from_world @ v.camera.T_world_from_camera)
+    write_log(folder / "trajectory.log", poses)
+    drift = [T.copy() for T in poses]
+    for i, T in enumerate(drift):  # frame-to-frame odometry drifts: 2 cm and 1 degree per frame
+        T[:3, 3] += 0.02 * i
+        T[:3, :3] = Rotation.from_euler("y", i, degrees=True).as_matrix() @ T[:3, :3]
+    write_log(folder / "odometry.log", drift)
+    k = views[0].camera.intrinsics
+    o3d.io.write_pinhole_camera_intrinsic(str(folder / "intrinsic_d435i.json"),
+                                          o3d.camera.PinholeCameraIntrinsic(k.width, k.height, k.fx, k.fy, k.cx, k.cy))
+    return {"trajectory": folder / "trajectory.log", "odometry": folder / "odometry.log",
+            "intrinsics": folder / "intrinsic_d435i.json"}
+
+
+@pytest.fixture(scope="module")
+def real_folder(tmp_path_factory):
+    cfg = resolve_generate_config("vanilla", None, SMALL)
+    scene = compose_scene("id0", 5, cfg.scene).scene  # unsettled: levelling needs the floor, not the physics
+    sensor = replace(cfg.sensor, num_views=6)
+    assert isinstance(sensor, SensorConfig)
+    views = [v.measured for v in scan_scene(scene, sensor, seed=3)]
+    folder = tmp_path_factory.mktemp("redwood") / "scan"
+    T = redwood_frame()
+    files = write_real_folder(views, folder, T)
+    return scene, folder, files, T
+
+
+#: 8 mm voxels and 2.5 m range keep each fusion of the room a few seconds long
+FAST = ("--voxel", "0.008", "--depth-max", "2.5")
+
+
+def _run(capsys, *argv: str) -> tuple[int, str, str]:
+    rc = main(["fuse", *argv, *FAST])
+    cap = capsys.readouterr()
+    return rc, cap.out, cap.err
+
+
+def _load(path: Path) -> dict[str, np.ndarray]:
+    with np.load(path) as z:
+        return {k: z[k] for k in z.files}
+
+
+def _lstsq_plane(points: np.ndarray) -> tuple[np.ndarray, float]:
+    c = points.mean(axis=0)
+    n = np.linalg.svd(points - c, full_matrices=False)[2][2]
+    return (n if n[2] > 0 else -n), c
+
+
+def test_redwood_folder_fuses_levelled_floor_at_z0(real_folder, tmp_path, capsys):
+    scene, folder, files, T_traj_from_world = real_folder
+    out = tmp_path / "level.npz"
+    rc, stdout, err = _run(capsys, str(folder), "--out", str(out), "--trajectory", str(files["trajectory"]),
+                           "--intrinsics", str(files["intrinsics"]), "--depth-filter", "bilateral",
+                           "--filter-sigma", "0.03", "--level", "--no-progress")
+    assert rc == 0, err
+    # the summary names the intrinsics file, the depth scale and the trajectory used, and the levelling
+    assert f"intrinsics: file {files['intrinsics']} (424x240" in stdout
+    assert "depth scale: 1000 units per metre (the redwood layout's)" in stdout
+    assert f"trajectory: {files['trajectory']}" in stdout
+    assert "level: support plane = the lowest of" in stdout and f"level: {TRANSFORM_KEY} = [[" in stdout
+    arrays = _load(out)
+    assert list(arrays) == ["xyz", "color", "normal", TRANSFORM_KEY] and arrays["xyz"].dtype == np.float32
+    T_level = arrays[TRANSFORM_KEY]
+    # ground truth: which levelled points are floor (back to the scene's world frame through the truth)
+    T_world = np.linalg.inv(T_traj_from_world) @ np.linalg.inv(T_level)
+    xyz = arrays["xyz"].astype(np.float64)
+    world = xyz @ T_world[:3, :3].T + T_world[:3, 3]
+    floor = np.abs(world[:, 2]) < 0.02
+    assert floor.sum() > 5000
+    n, c = _lstsq_plane(xyz[floor])
+    tilt = np.degrees(np.arccos(n[2]))
+    assert tilt < 1.0, f"floor normal {n} is {tilt:.3f} degrees from +z"
+    assert abs(c[2]) < 0.005, f"floor at z = {c[2] * 1e3:.2f} mm"
+    assert abs(float(np.median(xyz[floor, 2]))) < 0.005
+    # the recorded transform is a pure levelling: the world's up goes to +z (heading free), floor height 0
+    up = (T_level @ T_traj_from_world)[:3, :3] @ [0.0, 0.0, 1.0]
+    assert np.degrees(np.arccos(np.clip(up[2], -1, 1))) < 1.0
+    # the table top stands at its true height above the levelled floor
+    top = world[:, 2] > scene.table_top_height - 0.01
+    top &= (world[:, 2] < scene.table_top_height + 0.01) & (np.abs(world[:, :2]).max(axis=1) < 0.2)
+    assert top.sum() > 500 and abs(float(np.median(xyz[top, 2])) - scene.table_top_height) < 0.008
+    # levelling is a rigid map of the unlevelled cloud: --no-level output, moved by the recorded T, is the same cloud
+    raw_out = tmp_path / "raw.npz"
+    rc, stdout, err = _run(capsys, str(folder), "--out", str(raw_out), "--trajectory", str(files["trajectory"]),
+                           "--intrinsics", str(files["intrinsics"]), "--no-level", "--no-progress")
+    assert rc == 0, err
+    assert "level: off (--no-level)" in stdout
+    raw = _load(raw_out)
+    assert np.array_equal(raw[TRANSFORM_KEY], np.eye(4)) and len(raw["xyz"]) == len(xyz)
+    assert abs(float(np.median(raw["xyz"][floor_of(raw["xyz"], T_traj_from_world), 1])) - FLOOR_Y) < 0.005
+    moved = (raw["xyz"].astype(np.float64) @ T_level[:3, :3].T + T_level[:3, 3]).astype(np.float32)
+    order = np.lexsort((moved[:, 2], moved[:, 1], moved[:, 0]))
+    assert np.array_equal(moved[order], arrays["xyz"])
+    assert np.allclose(raw["normal"][order] @ T_level[:3, :3].T, arrays["normal"], atol=1e-6)
+    assert np.array_equal(raw["color"][order], arrays["color"])
+
+
+def floor_of(xyz_traj: np.ndarray, T_traj_from_world: np.ndarray) -> np.ndarray:
+    """Mask of the trajectory-frame points that are floor in the scene's world frame (|z| < 2 cm)."""
+    T = np.linalg.inv(T_traj_from_world)
+    return np.abs(xyz_traj.astype(np.float64) @ T[2, :3] + T[2, 3]) < 0.02
+
+
+def test_two_logs_without_trajectory_is_one_error_naming_both(real_folder, tmp_path, capsys):
+    _, folder, files, _ = real_folder
+    out = tmp_path / "o.npz"
+    rc, stdout, err = _run(capsys, str(folder), "--out", str(out), "--intrinsics", str(files["intrinsics"]))
+    assert rc == 2 and stdout == ""
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and "odometry.log" in lines[0] and "trajectory.log" in lines[0]
+    assert "--trajectory" in lines[0] and not out.exists()
+
+
+def test_the_one_nonstandard_intrinsics_file_is_used_and_named(real_folder, tmp_path, capsys):
+    _, folder, files, _ = real_folder
+    out = tmp_path / "o.npz"
+    rc, stdout, err = _run(capsys, str(folder), "--out", str(out), "--trajectory", str(files["trajectory"]),
+                           "--no-level", "--depth-filter", "off", "--max-frames", "2", "--no-progress")
+    assert rc == 0, err
+    assert f"intrinsics: file {files['intrinsics']} (424x240" in stdout  # not the 640x480 built-in default
+    assert "depth filter: off" in stdout
+
+
+def test_several_intrinsics_files_are_an_error_listing_them(real_folder, tmp_path, capsys):
+    _, folder, files, _ = real_folder
+    second = folder / "intrinsic_copy.json"
+    second.write_bytes(files["intrinsics"].read_bytes())
+    try:
+        rc, stdout, err = _run(capsys, str(folder), "--out", str(tmp_path / "o.npz"), "--trajectory",
+                               str(files["trajectory"]))
+    finally:
+        second.unlink()
+    lines = err.strip().splitlines()
+    assert rc == 2 and len(lines) == 1
+    assert "intrinsic_copy.json" in lines[0] and "intrinsic_d435i.json" in lines[0] and "--intrinsics" in lines[0]
+
+
+def test_the_odometry_log_chosen_explicitly_is_what_is_used(real_folder, tmp_path, capsys):
+    _, folder, files, _ = real_folder
+    out = tmp_path / "odo.npz"
+    rc, stdout, err = _run(capsys, str(folder), "--out", str(out), "--trajectory", str(files["odometry"]),
+                           "--intrinsics", str(files["intrinsics"]), "--no-level", "--max-frames", "2", "--no-progress")
+    assert rc == 0, err
+    assert f"trajectory: {files['odometry']}" in stdout
+    ref = tmp_path / "traj.npz"
+    assert _run(capsys, str(folder), "--out", str(ref), "--trajectory", str(files["trajectory"]), "--intrinsics",
+                str(files["intrinsics"]), "--no-level", "--max-frames", "2", "--no-progress")[0] == 0
+    assert not np.array_equal(_load(out)["xyz"][:100], _load(ref)["xyz"][:100])  # the drifted poses moved the cloud
