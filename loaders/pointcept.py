@@ -172,7 +172,8 @@ def _forward(key: str, arr: np.ndarray, labels: FolderLabels, where: Path) -> np
     if key == "instance_label":
         a = arr.astype(np.int64)
         return np.where(a > 0, a, -1).astype(np.int32)
-    out = arr.astype(FILES[key][1]) if FILES[key][1] is not None else arr
+    with np.errstate(over="ignore"):
+        out = arr.astype(FILES[key][1]) if FILES[key][1] is not None else arr
     if out.dtype.kind == "f" and not np.all(np.isfinite(out)) and np.all(np.isfinite(arr)):
         raise FormatError(f"{show(where)}: {key!r} holds values beyond float32's range, which Pointcept's "
                           f"float32 {FILES[key][0]}.npy cannot hold")

@@ -262,6 +262,9 @@ def validate_arrays(
             if not np.all(np.isfinite(xyz)):
                 bad = int(np.count_nonzero(~np.isfinite(xyz).all(axis=1)))
                 problems.append(f"'xyz': contains NaN or inf ({bad} point(s))")
+            elif xyz.dtype.itemsize > 4 and xyz.size and np.abs(xyz).max() > np.finfo(np.float32).max:
+                problems.append(f"'xyz': coordinates up to {float(np.abs(xyz).max()):g} m, beyond float32's range "
+                                f"(the canonical xyz dtype)")
     normal = arrays.get("normal")
     if normal is not None and n is not None:
         if normal.shape != (n, 3):
