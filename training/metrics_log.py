@@ -3,6 +3,14 @@
 mIoU here is the mean IoU over the classes of the label map that occur in the ground truth or the
 predictions of the evaluated points (union > 0); points labelled -1 are skipped. The full
 evaluation (instances, per-class tables) lives in training/evaluation.
+
+Validation metric names carry their class set, the number of classes of the run's label map:
+`val_mIoU52`, `val_mAcc52`, `val_OA52` with `toscene52` (the 52 tabletop object classes; background
+points are ignored), `val_mIoU53` ... with `toscene52+background` / `toscene53` (the 52 plus one
+background class), `val_mIoU2` with a two-class objects map. They are the column names of
+`metrics.csv`, the TensorBoard tags and the labels of `curves.png`. Files written before the names
+carried the class set have `val_miou`, `val_acc`, `val_macc` (class set not recorded); `read_metrics`
+and the plots read both, and a resumed run renames the old columns (same model, same class count).
 """
 
 from __future__ import annotations
@@ -10,6 +18,7 @@ from __future__ import annotations
 import csv
 import io
 import math
+import re
 import sys
 from collections.abc import Mapping, Sequence
 from pathlib import Path
@@ -67,8 +76,47 @@ def miou_of(pred: torch.Tensor, target: torch.Tensor, num_classes: int) -> float
     return cm.miou()
 
 
-METRIC_COLUMNS = ("epoch", "step", "lr", "seconds", "train_loss", "train_seg", "train_offset", "train_direction",
-                  "val_miou", "val_acc", "val_seconds", "val_macc", "source_shares")
+#: the validation metrics: kind -> short name in the column (mIoU, mAcc, overall accuracy).
+VAL_KINDS = {"miou": "mIoU", "macc": "mAcc", "acc": "OA"}
+#: the column names files had before the names carried the class set.
+LEGACY_VAL_COLUMNS = {"miou": "val_miou", "macc": "val_macc", "acc": "val_acc"}
+_VAL_RE = re.compile(r"^val_(mIoU|mAcc|OA)(\d+)$")
+
+
+def val_metric_names(num_classes: int) -> dict[str, str]:
+    """{"miou": "val_mIoU<C>", "macc": "val_mAcc<C>", "acc": "val_OA<C>"} for a label map of C classes."""
+    if int(num_classes) < 1:
+        raise ValueError(f"num_classes must be >= 1, got {num_classes}")
+    return {k: f"val_{v}{int(num_classes)}" for k, v in VAL_KINDS.items()}
+
+
+def metric_columns(num_classes: int) -> tuple[str, ...]:
+    """The metrics.csv columns of a run with `num_classes` classes."""
+    v = val_metric_names(num_classes)
+    return ("epoch", "step", "lr", "seconds", "train_loss", "train_seg", "train_offset", "train_direction",
+            v["miou"], v["acc"], "val_seconds", v["macc"], "source_shares")
+
+
+def val_columns(columns) -> tuple[dict[str, str], int | None]:
+    """({kind: column} of the validation metrics among `columns` (a header or a row's keys), the class
+    count they name or None for a legacy file whose names do not say it)."""
+    found: dict[str, str] = {}
+    count = None
+    for c in columns:
+        m = _VAL_RE.match(str(c))
+        if m:
+            kind = {v: k for k, v in VAL_KINDS.items()}[m.group(1)]
+            found[kind], count = str(c), int(m.group(2))
+    if found:
+        return found, count
+    return {k: c for k, c in LEGACY_VAL_COLUMNS.items() if c in columns}, None
+
+
+def rename_legacy(row: Mapping[str, object], num_classes: int) -> dict[str, object]:
+    """A row with the legacy val_miou/val_acc/val_macc keys renamed for a run of `num_classes` classes."""
+    new = val_metric_names(num_classes)
+    old = {v: new[k] for k, v in LEGACY_VAL_COLUMNS.items()}
+    return {old.get(k, k): v for k, v in row.items()}
 
 
 def _fmt(v: object) -> str:
@@ -84,9 +132,11 @@ class MetricsLogger:
     checkpoint's epoch are dropped so the file continues the run without duplicates.
     """
 
-    def __init__(self, out_dir: str | Path, enabled: bool = True, resume_epoch: int | None = None,
-                 tensorboard: bool = True, curves: bool = True) -> None:
+    def __init__(self, out_dir: str | Path, num_classes: int, enabled: bool = True, resume_epoch: int | None = None,
+                 tensorboard: bool = True, curves: bool = True, quiet: bool = False) -> None:
         self.path = Path(out_dir) / "metrics.csv"
+        self.columns = metric_columns(num_classes)
+        self.names = val_metric_names(num_classes)
         self.curves = curves  # curves.png beside metrics.csv, redrawn after every epoch (training.plots)
         self.enabled = enabled
         self.rows: list[dict[str, str]] = []
@@ -95,21 +145,24 @@ class MetricsLogger:
             return
         if resume_epoch is not None and self.path.is_file():
             with open(self.path, newline="") as f:
-                self.rows = [r for r in csv.DictReader(f) if int(r["epoch"]) <= resume_epoch]
+                old = [rename_legacy(r, num_classes) for r in csv.DictReader(f)]
+            self.rows = [{k: str(r.get(k) or "") for k in self.columns} for r in old if int(r["epoch"]) <= resume_epoch]
         if tensorboard:
             try:
                 from torch.utils.tensorboard import SummaryWriter
             except ImportError:
-                print("training: tensorboard is not installed; logging metrics to metrics.csv only", file=sys.stderr)
+                if not quiet:
+                    print("training: tensorboard is not installed; logging metrics to metrics.csv only",
+                          file=sys.stderr)
             else:
                 self.writer = SummaryWriter(str(Path(out_dir) / "tensorboard"))
 
     def log_epoch(self, values: Mapping[str, float | int]) -> None:
         if not self.enabled:
             return
-        self.rows.append({k: _fmt(values.get(k, float("nan"))) for k in METRIC_COLUMNS})
+        self.rows.append({k: _fmt(values.get(k, float("nan"))) for k in self.columns})
         buf = io.StringIO()
-        w = csv.DictWriter(buf, fieldnames=list(METRIC_COLUMNS), lineterminator="\n")
+        w = csv.DictWriter(buf, fieldnames=list(self.columns), lineterminator="\n")
         w.writeheader()
         w.writerows(self.rows)
         write_text_atomic(self.path, buf.getvalue())
@@ -139,7 +192,8 @@ def _cell(v: str) -> float | str:
 
 
 def read_metrics(path: str | Path) -> list[dict[str, float | str]]:
-    """metrics.csv rows: numbers as floats (empty cells -> NaN), text columns as text."""
+    """metrics.csv rows, with the columns as written (new class-set names or legacy ones; `val_columns`
+    tells which): numbers as floats (empty cells -> NaN), text columns as text."""
     with open(path, newline="") as f:
         return [{k: _cell(v) for k, v in r.items()} for r in csv.DictReader(f)]
 

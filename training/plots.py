@@ -1,6 +1,6 @@
 """PNG figures of training and evaluation: learning curves and per-class IoU bars (matplotlib, Agg).
 
-    curves_png(rows)                 -> bytes   train loss per epoch; val mIoU and mAcc per evaluation
+    curves_png(rows)                 -> bytes   train loss per epoch; val mIoU<C> and mAcc<C> per evaluation
     per_class_iou_png(names, iou)    -> bytes   one bar per class with a defined IoU, sorted
 
 Each PNG carries the plotted numbers as JSON in a text chunk (key `tabletop:data`, read back with
@@ -44,14 +44,25 @@ def _finite(v: object) -> float | None:
     return None if math.isnan(f) else f
 
 
-def curve_series(rows: Sequence[Mapping[str, object]]) -> dict[str, list]:
-    """The plotted series of metrics rows (dicts with epoch, train_loss, val_miou, val_macc; str or float).
+def curve_series(rows: Sequence[Mapping[str, object]]) -> dict[str, object]:
+    """The plotted series of metrics rows (dicts with epoch, train_loss and the validation columns, str or
+    float), new (`val_mIoU52`, ...) or legacy (`val_miou`, ...) names (`training.metrics_log.val_columns`).
 
-    Returns {"epoch", "train_loss", "train_seg"} over every epoch with a loss and {"val_epoch", "val_miou",
-    "val_macc"} over the epochs that were evaluated (val_miou present).
+    Returns {"epoch", "train_loss", "train_seg"} over every epoch with a loss, {"val_epoch", "val_miou",
+    "val_macc"} over the epochs that were evaluated, and "val_names": the columns the two validation
+    series came from (e.g. {"miou": "val_mIoU52", "macc": "val_mAcc52"}), "val_classes": the class count
+    the names give (None for a legacy file).
     """
-    out: dict[str, list] = {"epoch": [], "train_loss": [], "train_seg": [], "val_epoch": [], "val_miou": [],
-                            "val_macc": []}
+    from training.metrics_log import val_columns
+
+    keys: dict[str, None] = {}
+    for r in rows:
+        keys.update(dict.fromkeys(r))
+    cols, count = val_columns(list(keys))
+    miou_col, macc_col = cols.get("miou"), cols.get("macc")
+    out: dict[str, object] = {"epoch": [], "train_loss": [], "train_seg": [], "val_epoch": [], "val_miou": [],
+                              "val_macc": [], "val_names": {"miou": miou_col, "macc": macc_col},
+                              "val_classes": count}
     for r in rows:
         e = int(float(r["epoch"]))  # type: ignore[arg-type]
         loss = _finite(r.get("train_loss"))
@@ -59,18 +70,23 @@ def curve_series(rows: Sequence[Mapping[str, object]]) -> dict[str, list]:
             out["epoch"].append(e)
             out["train_loss"].append(loss)
             out["train_seg"].append(_finite(r.get("train_seg")))
-        miou = _finite(r.get("val_miou"))
+        miou = _finite(r.get(miou_col)) if miou_col else None
         if miou is not None:
             out["val_epoch"].append(e)
             out["val_miou"].append(miou)
-            macc = _finite(r.get("val_macc"))
-            out["val_macc"].append(macc)
+            out["val_macc"].append(_finite(r.get(macc_col)) if macc_col else None)
     return out
 
 
+def _label(name: str | None, fallback: str) -> str:
+    return fallback if name is None else name.replace("_", " ", 1)
+
+
 def curves_png(rows: Sequence[Mapping[str, object]], title: str = "") -> bytes:
-    """Learning curves of metrics rows (see `curve_series`): loss (left), val mIoU / mAcc (right)."""
+    """Learning curves of metrics rows (see `curve_series`): loss (left), val mIoU / mAcc (right), labelled
+    with their class set (`val mIoU52`; legacy files: `val mIoU (label-map classes)`)."""
     s = curve_series(rows)
+    names, count = s["val_names"], s["val_classes"]
     fig = _figure(10, 4)
     ax1, ax2 = fig.add_subplot(1, 2, 1), fig.add_subplot(1, 2, 2)
     ax1.plot(s["epoch"], s["train_loss"], "-o", ms=3, color="tab:red", label="total (seg + offset + direction)")
@@ -81,12 +97,14 @@ def curves_png(rows: Sequence[Mapping[str, object]], title: str = "") -> bytes:
     ax1.set_ylabel("train loss")
     ax1.set_title("training loss per epoch")
     ax1.grid(alpha=0.3)
-    ax2.plot(s["val_epoch"], s["val_miou"], "-o", ms=4, label="val mIoU", color="tab:blue")
+    miou_label = _label(names["miou"] if count is not None else None, "val mIoU (label-map classes)")
+    macc_label = _label(names["macc"] if count is not None else None, "val mAcc (label-map classes)")
+    ax2.plot(s["val_epoch"], s["val_miou"], "-o", ms=4, label=miou_label, color="tab:blue")
     macc = [float("nan") if v is None else v for v in s["val_macc"]]
-    ax2.plot(s["val_epoch"], macc, "-s", ms=4, label="val mAcc", color="tab:green")
+    ax2.plot(s["val_epoch"], macc, "-s", ms=4, label=macc_label, color="tab:green")
     ax2.set_ylim(0, 1)
     ax2.set_xlabel("epoch")
-    ax2.set_title("validation (label-map classes)")
+    ax2.set_title("validation (label-map classes)" if count is None else f"validation ({count} classes)")
     ax2.grid(alpha=0.3)
     ax2.legend(loc="best")
     if s["epoch"]:

@@ -4,8 +4,9 @@
 
 Output folder (rank 0 writes):
     config.yaml               the resolved config (model.num_classes filled in)
-    metrics.csv               one row per epoch: lr, seconds, train loss parts, val mIoU / accuracy / mAcc
-    curves.png                train loss per epoch, val mIoU and mAcc per evaluation (training.plots)
+    metrics.csv               one row per epoch: lr, seconds, train loss parts, val_mIoU<C> / val_OA<C> /
+                              val_mAcc<C> (C = the label map's class count: 52, 53, ...; metrics_log)
+    curves.png                train loss per epoch, val mIoU<C> and mAcc<C> per evaluation (training.plots)
     class_weights.yaml        points and CE weight per class, when loss.class_weighting is set
     tensorboard/              the same scalars, when the `tensorboard` package is installed
     checkpoints/last.pt       after every epoch; best.pt at the best val mIoU; epoch_NNNN.pt if asked
@@ -16,6 +17,11 @@ epoch e from `make_rng(seed, "batches", e)` and every sample's augmentation from
 runs with the same config produce the same numbers, and a run resumed from `last.pt` continues
 exactly as the uninterrupted one (epoch granularity). Under torchrun, `train.batch_size` is the
 global batch, split over the processes; loss denominators are global counts (see losses.py).
+
+Progress (rank 0, stderr; `training.run_progress`): a bar per epoch over its batches with the loss and
+an ETA for the whole run (plain lines every 30 s when stderr is not a terminal), and one summary line
+per epoch; `progress="off"` drops the bar/lines, `quiet=True` everything. `train.log_every` step lines
+are printed in the plain-lines mode only (on a terminal the bar shows the loss).
 """
 
 from __future__ import annotations
@@ -54,6 +60,7 @@ from loaders.toscene import TosceneDataset, discover, read_split_list
 from toolkit.config import config_to_dict
 from toolkit.errors import ConfigError, FormatError, OutputError
 from toolkit.io import ensure_writable_dir, write_text_atomic
+from toolkit.progress import resolve_mode
 from toolkit.seeding import derive_seed
 from training.checkpoint import (
     load_checkpoint,
@@ -75,8 +82,9 @@ from training.distributed import (
     init_distributed,
 )
 from training.losses import combine, loss_sums
-from training.metrics_log import ConfusionMatrix, MetricsLogger
+from training.metrics_log import ConfusionMatrix, MetricsLogger, val_metric_names
 from training.models import build_model
+from training.run_progress import RunProgress
 from training.sampling import class_weights, label_counts, recipe_transforms
 
 # ----------------------------------------------------------------------------------------------- data
@@ -202,6 +210,7 @@ class TrainResult:
     step_losses: list[float] = field(default_factory=list)
     metrics: list[dict[str, float]] = field(default_factory=list)
     best_miou: float = float("nan")
+    miou_name: str = "val_mIoU"  # the column best_miou is the best of, e.g. val_mIoU52 (metrics_log)
     world_size: int = 1
     num_classes: int = 0
     final_state: dict[str, torch.Tensor] = field(default_factory=dict)
@@ -273,11 +282,14 @@ def mix_report(train_set, drawn: torch.Tensor) -> str:
 
 def train(cfg: TrainConfig, out_dir: str | os.PathLike[str] | None = None, resume: bool = False, *,
           train_dataset: Dataset | None = None, val_dataset: Dataset | None = None,
-          num_classes: int | None = None) -> TrainResult:
+          num_classes: int | None = None, progress: str = "auto", quiet: bool = False,
+          progress_every_s: float | None = None, clock: Callable[[], float] = time.monotonic) -> TrainResult:
     """Train `cfg` into `out_dir` (default `train.out_dir`); `resume` continues from checkpoints/last.pt.
 
     `train_dataset` / `val_dataset` (with `num_classes`) replace the datasets named by `cfg.data`
-    (dict samples as loaders.torch produces them).
+    (dict samples as loaders.torch produces them). `progress` is a `toolkit.progress` mode, `quiet`
+    silences the summary lines too, `progress_every_s` spaces the plain progress lines and `clock`
+    times them (see the module docstring).
     """
     rc = cfg.train
     if rc.threads:
@@ -347,15 +359,24 @@ def train(cfg: TrainConfig, out_dir: str | os.PathLike[str] | None = None, resum
         set_rng_state(state["rng"])
         start_epoch, step = int(state["epoch"]) + 1, int(state["step"])
         best = float(state.get("best_miou", float("nan")))
-        _log(info, f"train: resuming {out} after epoch {state['epoch']} (step {step})")
+        if not quiet:
+            _log(info, f"train: resuming {out} after epoch {state['epoch']} (step {step})")
 
     ddp_model: torch.nn.Module = model
     if info.enabled:
         ddp_model = torch.nn.parallel.DistributedDataParallel(
             model, device_ids=[device.index] if device.type == "cuda" else None, broadcast_buffers=False)
     schedule = GlobalBatchSchedule(len(train_set), rc.batch_size, info, rc.seed, max_steps=rc.max_steps_per_epoch)
-    logger = MetricsLogger(out, enabled=info.is_main, resume_epoch=start_epoch - 1 if state is not None else None)
-    result = TrainResult(out_dir=out, world_size=info.world_size, num_classes=n_classes, best_miou=best)
+    logger = MetricsLogger(out, n_classes, enabled=info.is_main,
+                           resume_epoch=start_epoch - 1 if state is not None else None, quiet=quiet)
+    names = val_metric_names(n_classes)
+    result = TrainResult(out_dir=out, world_size=info.world_size, num_classes=n_classes, best_miou=best,
+                         miou_name=names["miou"])
+    val_epochs = {e for e in range(start_epoch, rc.epochs + 1)
+                  if val_set is not None and rc.val_every and (e % rc.val_every == 0 or e == rc.epochs)}
+    run = RunProgress(progress, start_epoch, rc.epochs, len(schedule), val_epochs, enabled=info.is_main,
+                      quiet=quiet, every_s=progress_every_s, clock=clock)
+    step_lines = rc.log_every and not quiet and run.mode != "off" and resolve_mode(run.mode) == "lines"
     model.train()
     try:
         for epoch in range(start_epoch, rc.epochs + 1):
@@ -369,6 +390,7 @@ def train(cfg: TrainConfig, out_dir: str | os.PathLike[str] | None = None, resum
             parts_log: list[torch.Tensor] = []
             n_sources = len(getattr(train_set, "sources", ())) or 1
             seen = torch.zeros(n_sources, dtype=torch.float64)  # items per source this epoch (this process)
+            run.start_epoch(epoch)
             for i, batch in enumerate(loader):
                 _require_labels(batch)
                 if "source" in batch:
@@ -397,8 +419,10 @@ def train(cfg: TrainConfig, out_dir: str | os.PathLike[str] | None = None, resum
                     raise FloatingPointError(f"train: loss is not finite at epoch {epoch} step {step} ({vals.tolist()})")
                 parts_log.append(vals)
                 result.step_losses.append(float(vals[0]))
-                if rc.log_every and (i + 1) % rc.log_every == 0:
+                run.step(float(vals[0]))
+                if step_lines and (i + 1) % rc.log_every == 0:
                     _log(info, f"epoch {epoch} step {i + 1}/{len(schedule)} loss {float(vals[0]):.4f} lr {lr:.4g}")
+            run.end_epoch()
             scheduler.step()
             train_s = time.perf_counter() - t0
             stacked = torch.stack(parts_log) if parts_log else torch.full((1, 4), float("nan"))
@@ -409,13 +433,14 @@ def train(cfg: TrainConfig, out_dir: str | os.PathLike[str] | None = None, resum
                 cm = evaluate_confusion(model, val_set, n_classes, device, info, amp_ctx, dtype)
                 miou, acc, macc = cm.miou(), cm.accuracy(), cm.mean_accuracy()
                 val_s = time.perf_counter() - tv
+                run.validated(val_s)
             row = {"epoch": epoch, "step": step, "lr": lr, "seconds": train_s, "train_loss": means[0],
                    "train_seg": means[1], "train_offset": means[2], "train_direction": means[3],
-                   "val_miou": miou, "val_acc": acc, "val_seconds": val_s, "val_macc": macc}
+                   names["miou"]: miou, names["acc"]: acc, "val_seconds": val_s, names["macc"]: macc}
             if n_sources > 1:  # the mix each epoch really drew, next to its target
                 drawn = all_reduce_sum(seen.to(device)).cpu()
                 row["source_shares"] = mix_report(train_set, drawn)
-                _log(info, f"epoch {epoch} mix: {row['source_shares']}")
+                run.say(f"epoch {epoch} mix: {row['source_shares']}")
             logger.log_epoch(row)
             result.metrics.append(row)
             result.epochs.append(epoch)
@@ -434,10 +459,14 @@ def train(cfg: TrainConfig, out_dir: str | os.PathLike[str] | None = None, resum
                     save_checkpoint(ckpt_dir / "best.pt", ckpt)
                 if rc.save_every and epoch % rc.save_every == 0:
                     save_checkpoint(ckpt_dir / f"epoch_{epoch:04d}.pt", ckpt)
-            _log(info, f"epoch {epoch}/{rc.epochs} loss {means[0]:.4f} (seg {means[1]:.4f} offset {means[2]:.4f} "
-                       f"dir {means[3]:.4f}) val mIoU {miou:.4f} lr {lr:.4g} {train_s:.1f}s")
+            val_text = "" if math.isnan(miou) else (
+                f" {names['miou'][4:]} {miou:.4f} {names['macc'][4:]} {macc:.4f} {names['acc'][4:]} {acc:.4f}")
+            run.say(f"epoch {epoch}/{rc.epochs} loss {means[0]:.4f} (seg {means[1]:.4f} offset {means[2]:.4f} "
+                    f"dir {means[3]:.4f}){' val' + val_text if val_text else ''} lr {lr:.4g} {train_s:.1f}s, "
+                    f"{run.eta_text()}")
             barrier()
     finally:
+        run.end_epoch()
         logger.close()
     result.final_state = {k: v.detach().cpu().clone() for k, v in unwrap(model).state_dict().items()}
     return result

@@ -143,7 +143,7 @@ def test_two_gloo_processes_match_one_process_in_float64(scenes, tmp_path):
     assert moved > 1e-2  # training changed the parameters by far more than the tolerance
     a = read_metrics(tmp_path / "ddp" / "metrics.csv")
     b = read_metrics(tmp_path / "single" / "metrics.csv")
-    for key in ("train_loss", "train_seg", "train_offset", "train_direction", "val_miou", "val_acc"):
+    for key in ("train_loss", "train_seg", "train_offset", "train_direction", "val_mIoU53", "val_OA53"):
         np.testing.assert_allclose([x[key] for x in a], [x[key] for x in b], rtol=1e-9, atol=1e-12, err_msg=key)
 
 

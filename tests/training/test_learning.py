@@ -139,7 +139,7 @@ def test_overfits_one_generated_scene_to_miou_095_in_under_two_minutes(tmp_path)
     ])
     res = train(cfg, tmp_path / "run")
     elapsed = time.perf_counter() - t0
-    mious = [m["val_miou"] for m in res.metrics]
+    mious = [m["val_mIoU53"] for m in res.metrics]
     assert res.best_miou >= 0.95, mious
     assert elapsed < 120, (elapsed, mious)
 

@@ -48,11 +48,13 @@ def test_train_writes_curves_png_whose_data_are_the_metrics_csv(tmp_path):
     assert data["epoch"] == [1, 2, 3, 4]
     assert np.allclose(data["train_loss"], [r["train_loss"] for r in rows])
     assert np.allclose(data["train_seg"], [r["train_seg"] for r in rows])
-    evaluated = [r for r in rows if not math.isnan(r["val_miou"])]
+    # smoke.yaml's map toscene52+background: 53 classes, and the names say so
+    assert data["val_names"] == {"miou": "val_mIoU53", "macc": "val_mAcc53"} and data["val_classes"] == 53
+    evaluated = [r for r in rows if not math.isnan(r["val_mIoU53"])]
     assert data["val_epoch"] == [int(r["epoch"]) for r in evaluated] == [2, 4]
-    assert np.allclose(data["val_miou"], [r["val_miou"] for r in evaluated])
-    assert np.allclose(data["val_macc"], [r["val_macc"] for r in evaluated])
-    assert all(0 <= r["val_macc"] <= 1 for r in evaluated)
+    assert np.allclose(data["val_miou"], [r["val_mIoU53"] for r in evaluated])
+    assert np.allclose(data["val_macc"], [r["val_mAcc53"] for r in evaluated])
+    assert all(0 <= r["val_mAcc53"] <= 1 for r in evaluated)
 
 
 def test_mean_accuracy_is_the_mean_recall_of_the_classes_with_ground_truth():

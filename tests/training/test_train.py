@@ -48,8 +48,8 @@ def test_loss_falls_on_a_tiny_synthetic_set(runs):
     assert last < 0.7 * first, (first, last, losses)
     rows = read_metrics(runs["full"].out_dir / "metrics.csv")
     assert [int(r["epoch"]) for r in rows] == [1, 2, 3, 4, 5, 6]
-    assert all(np.isfinite(r["val_miou"]) and 0 <= r["val_miou"] <= 1 for r in rows)
-    assert rows[-1]["val_miou"] > rows[0]["val_miou"]
+    assert all(np.isfinite(r["val_mIoU53"]) and 0 <= r["val_mIoU53"] <= 1 for r in rows)
+    assert rows[-1]["val_mIoU53"] > rows[0]["val_mIoU53"]
 
 
 def test_resume_continues_the_same_loss_curve_exactly(runs):
@@ -60,7 +60,7 @@ def test_resume_continues_the_same_loss_curve_exactly(runs):
         assert torch.equal(value, second.final_state[name]), name
     a = read_metrics(full.out_dir / "metrics.csv")
     b = read_metrics(second.out_dir / "metrics.csv")
-    keys = ("epoch", "step", "lr", "train_loss", "train_seg", "train_offset", "train_direction", "val_miou")
+    keys = ("epoch", "step", "lr", "train_loss", "train_seg", "train_offset", "train_direction", "val_mIoU53")
     assert [[r[k] for k in keys] for r in a] == [[r[k] for k in keys] for r in b]
     # the learning rate halves every 2 epochs, also across the interruption (milestones 2 and 4)
     assert [r["lr"] for r in b] == [0.05, 0.05, 0.025, 0.025, 0.0125, 0.0125]
@@ -75,7 +75,7 @@ def test_tensorboard_events_hold_the_csv_scalars(runs):
     acc = EventAccumulator(str(out / "tensorboard"))
     acc.Reload()
     rows = read_metrics(out / "metrics.csv")
-    for key in ("train_loss", "train_seg", "lr", "val_miou"):
+    for key in ("train_loss", "train_seg", "lr", "val_mIoU53"):
         events = acc.Scalars(key)
         assert [e.step for e in events] == [int(r["epoch"]) for r in rows]
         assert np.allclose([e.value for e in events], [r[key] for r in rows], rtol=1e-6), key
@@ -103,7 +103,7 @@ def test_checkpoint_holds_plain_state_and_rebuilds_the_model(runs):
     from training.distributed import DistInfo
 
     miou, _ = evaluate(model, val, n, torch.device("cpu"), DistInfo())
-    assert abs(miou - read_metrics(out / "metrics.csv")[-1]["val_miou"]) < 1e-12
+    assert abs(miou - read_metrics(out / "metrics.csv")[-1]["val_mIoU53"]) < 1e-12
 
 
 def test_a_finished_run_is_not_overwritten_and_resume_needs_a_checkpoint(runs, tmp_path):
