@@ -119,11 +119,11 @@ def depth_colors(depth, lo: float, hi: float) -> np.ndarray:
 
 
 def cloud_view(cloud: CloudArrays, width: int, height: int, azimuth_deg: float = 30.0, elevation_deg: float = 50.0,
-               fov_deg: float = 40.0) -> PinholeView:
+               fov_deg: float = 40.0, percentile: float = 0.5) -> PinholeView:
     """A camera looking at the table: it frames the objects' points (instance > 0, or semantic > 0, or all
     points when fewer than 20 are labelled), a ball around their box plus 5 cm, looked at from the given
     direction; then zoomed and shifted so that the points within 15 cm of that ball (the table around the
-    objects; but the outer 0.5 %) fill the picture."""
+    objects; but the outer `percentile` % on each side) fill the picture."""
     xyz = cloud.xyz
     sel = None
     for labels in (cloud.instance, cloud.semantic):
@@ -138,7 +138,7 @@ def cloud_view(cloud: CloudArrays, width: int, height: int, azimuth_deg: float =
     radius = 0.5 * float(np.linalg.norm(hi - lo)) + 0.05
     view = orbit_view(center, radius, azimuth_deg, elevation_deg, width, height, fov_deg, margin=1.0)
     near = xyz[np.linalg.norm(xyz - center, axis=1) < radius + 0.15]
-    return fit_view(view, near) if len(near) >= 20 else view
+    return fit_view(view, near, percentile=percentile) if len(near) >= 20 else view
 
 
 def render_cloud(cloud: CloudArrays, view: PinholeView, color: str = "rgb", point_size=None) -> np.ndarray:
@@ -309,13 +309,17 @@ def grasp_picture(xyz, rgb, poses, boxes, outcomes: Sequence[str], title: str = 
     faded = np.rint(c + (255.0 - c) * fade).astype(np.uint8)
     cloud = CloudArrays(xyz, faded, None, instance)
     framing = cloud
-    if len(P):  # frame the objects and the grasp centres together
-        pts = np.concatenate([cloud.xyz if instance is None else cloud.xyz[np.asarray(instance) > 0], P[:, :3, 3]])
-        framing = CloudArrays(pts if len(pts) else cloud.xyz)
+    if len(P):  # frame the objects and the grippers' boxes together
+        B = np.asarray(boxes, dtype=np.float64).reshape(-1, 2, 3)
+        corners = np.array([[B[b, i, 0], B[b, j, 1], B[b, k, 2]] for b in range(len(B))
+                            for i in (0, 1) for j in (0, 1) for k in (0, 1)]).reshape(-1, 3)
+        tips = (P[:, None, :3, :3] @ corners[None, :, :, None])[..., 0] + P[:, None, :3, 3]
+        objects = cloud.xyz if instance is None else cloud.xyz[np.asarray(instance) > 0]
+        framing = CloudArrays(np.concatenate([objects, tips.reshape(-1, 3)]))
     panels = []
     sizes = point_spacing(cloud.xyz)
     for az in azimuths:
-        view = cloud_view(framing, width, height, az, elevation_deg)
+        view = cloud_view(framing, width, height, az, elevation_deg, percentile=0.0)  # every gripper in view
         s = splat(cloud.xyz, faded, view, point_size=sizes, shading=0.5)
         img = draw_grasps(s.rgb, s.depth, view, P, boxes, colors)
         panels.append(sheet.Panel(img, f"azimuth {az:g} deg"))

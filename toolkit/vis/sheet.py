@@ -143,18 +143,24 @@ def legend(entries: Sequence[tuple[tuple[int, int, int], str]], width: int, size
     return out
 
 
-def png_bytes(img: np.ndarray) -> bytes:
-    """PNG bytes of an (H, W, 3) uint8 image (no metadata; Pillow's default deflate level)."""
+def png_bytes(img: np.ndarray, colors: int | None = None) -> bytes:
+    """PNG bytes of an (H, W, 3) uint8 image (no metadata; Pillow's default deflate level). colors: None
+    for the exact pixels, or a palette of at most that many colours (median cut, no dithering: smaller
+    files for documentation, still deterministic)."""
     from PIL import Image
 
+    pil = Image.fromarray(_image(img))
+    if colors is not None:
+        pil = pil.quantize(colors=int(colors), method=Image.Quantize.MEDIANCUT, dither=Image.Dither.NONE)
     buf = io.BytesIO()
-    Image.fromarray(_image(img)).save(buf, format="PNG")
+    pil.save(buf, format="PNG")
     return buf.getvalue()
 
 
-def write_png(path: str | os.PathLike[str], img: np.ndarray) -> int:
-    """Write `img` as a PNG atomically (a temporary file beside it, renamed); returns the bytes written."""
-    data = png_bytes(img)
+def write_png(path: str | os.PathLike[str], img: np.ndarray, colors: int | None = None) -> int:
+    """Write `img` as a PNG atomically (a temporary file beside it, renamed); returns the bytes written.
+    colors: as in `png_bytes`."""
+    data = png_bytes(img, colors)
     write_bytes_atomic(path, data)
     return len(data)
 
