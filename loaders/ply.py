@@ -5,7 +5,8 @@ files with scalar properties, and list properties of constant length (triangle f
 
 Scene PLY files (ScanNet style): one `vertex` element with `x y z`, `uchar red green blue` (0-255)
 and, for labelled scenes, `int label` (raw TO-Scene semantic id) and `int instance` (0 background); optional `nx ny nz` (normals) and one
-property per other 1-D extra key; one `bbox` element (`cx cy cz dx dy dz class_id`) for labelled
+property per other 1-D extra key (small arrays that are not per point, such as fuse's 4x4
+`T_world_from_trajectory`, go exactly into the toscene comment); one `bbox` element (`cx cy cz dx dy dz class_id`) for labelled
 scenes. An extra key whose name is not a safe PLY property name (ASCII letters, digits, `_ . + -`,
 at most 64 characters) or equals a built-in column (`x`, `red`, `label`, `instance`, `nx`, ...) is
 written as `extra_<sanitised key>` (unique, with a `_2`, `_3`... suffix) with a `PlyNameWarning`;
@@ -48,6 +49,8 @@ _SAFE_NAME = re.compile(r"[A-Za-z0-9_][A-Za-z0-9_.+\-]{0,63}")
 #: Vertex property names with a meaning in scene PLY files (an extra key may not take them).
 BUILTIN_COLUMNS = ("x", "y", "z", "red", "green", "blue", "alpha", "label", "instance", "nx", "ny", "nz",
                    "toscene_red", "toscene_green", "toscene_blue")
+#: Largest non-per-point extra array (e.g. fuse's 4x4 transform) kept, exactly, in the toscene comment.
+MAX_COMMENT_ARRAY_BYTES = 4096
 #: Properties holding the exact source colours when they are not integers (red/green/blue are uchar).
 EXACT_COLOR_COLUMNS = ("toscene_red", "toscene_green", "toscene_blue")
 
@@ -255,6 +258,7 @@ def write_scene_ply(path: str | os.PathLike[str], arrays: Mapping[str, np.ndarra
         if key in arrays:
             cols.append((prop, _as_int(arrays[key], f"{path} {key}")))
     props = extra_property_names(arrays)
+    small: dict[str, dict] = {}
     for key, arr in arrays.items():
         if key in ("xyz", "color", "semantic_label", "instance_label", "bbox"):
             continue
@@ -267,9 +271,12 @@ def write_scene_ply(path: str | os.PathLike[str], arrays: Mapping[str, np.ndarra
             cols.append((props[key][0], _fit(arr, f"{path} {key!r}")))
         elif key in props:
             cols += [(c, _fit(arr[:, j], f"{path} {key!r}")) for j, c in enumerate(props[key])]
+        elif arr.nbytes <= MAX_COMMENT_ARRAY_BYTES and key.isascii() and key.isprintable():
+            small[key] = {"dtype": arr.dtype.str, "shape": list(arr.shape), "hex": np.ascontiguousarray(arr).tobytes().hex()}
         else:
             raise FormatError(f"{path}: extra key {key!r} of shape {arr.shape} has no PLY vertex property "
-                              f"(expected ({len(xyz)},) or ({len(xyz)}, 1..{MAX_COLUMNS}))")
+                              f"(expected ({len(xyz)},) or ({len(xyz)}, 1..{MAX_COLUMNS}), or at most "
+                              f"{MAX_COMMENT_ARRAY_BYTES} bytes with an ASCII name for the comment)")
     vertex = np.zeros(len(xyz), np.dtype([(n, a.dtype) for n, a in cols]))
     for n, a in cols:
         vertex[n] = a
@@ -289,6 +296,8 @@ def write_scene_ply(path: str | os.PathLike[str], arrays: Mapping[str, np.ndarra
     }
     if exact_color:
         meta["exact_color"] = list(EXACT_COLOR_COLUMNS)
+    if small:
+        meta["small"] = small
     renamed = {k: v[0] for k, v in props.items() if arrays[k].ndim == 1 and v != (k,)}
     if renamed:
         meta["props"] = renamed
@@ -419,6 +428,9 @@ def _read_scene_ply(path: Path) -> tuple[dict[str, np.ndarray], bool]:
             if prop not in names - known:
                 raise FormatError(f"{path}: property {prop!r} (key {key!r} in the toscene comment) is not in the file")
             arrays[key] = v[prop]
+        for key, doc in dict(meta.get("small", {})).items():
+            raw = bytes.fromhex(doc["hex"])
+            arrays[key] = np.frombuffer(raw, np.dtype(doc["dtype"])).reshape(tuple(doc["shape"])).copy()
         for key, cols in dict(meta.get("columns", {})).items():
             missing = [c for c in cols if c not in names - known]
             if missing or not cols:

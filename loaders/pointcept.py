@@ -320,8 +320,9 @@ def read_scene_folder(folder: str | os.PathLike[str], mmap: bool = False,
         if keys is None or stem in keys:
             out[stem] = load_npy(folder / f"{stem}.npy", mmap=mmap)
     n = out["coord"].shape[0] if "coord" in out else None
+    per_point = {"coord", "color", "normal", "segment", "instance", *(SIDE_PREFIX + k for k in FILES if k != "bbox")}
     for stem, arr in out.items():
-        if stem != "bbox" and n is not None and arr.shape[:1] != (n,):
+        if stem in per_point and n is not None and arr.shape[:1] != (n,):
             raise FormatError(f"{folder / (stem + '.npy')}: {arr.shape[0] if arr.ndim else 'scalar'} rows but coord has {n}")
     return out, meta
 

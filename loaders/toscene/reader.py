@@ -17,7 +17,8 @@ NaN/inf, non-integral labels, ids outside the taxonomy (0, NYU40 1-40, tabletop 
 colours outside 0-255, and bbox rows inconsistent with the instances.
 
 Extra-key policy: every extra numeric key is kept in `scene.extras`. Keys this project writes
-itself (`KNOWN_EXTRA_KEYS`: `normal`, which `tabletop fuse` writes) are checked (shape, finite values)
+itself (`KNOWN_EXTRA_KEYS`: `normal` and `T_world_from_trajectory`, which `tabletop fuse` writes) are
+checked (shape, dtype, finite values)
 and read silently; any other extra key is reported with an `ExtraKeyWarning`. With `strict=True`
 (a pure TO-Scene file is wanted) every extra key, known or not, is an error. Degenerate
 (zero-extent) boxes, which released files contain, are accepted with a `FormatWarning`; a bbox
@@ -58,6 +59,7 @@ MAX_POINTS = DEFAULT_LIMITS.max_points
 #: A command that writes a new key must register it here.
 KNOWN_EXTRA_KEYS: Mapping[str, tuple[str, str]] = MappingProxyType({
     "normal": ("(N, 3)", "per-point normals (unit vectors) in the xyz frame, written by `tabletop fuse`"),
+    "T_world_from_trajectory": ("(4, 4)", "the levelling `tabletop fuse` applied (p_out = T @ p_trajectory)"),
 })
 #: The 18 ScanNet furniture classes that TO_ScanNet boxes (SCANNET_TRAIN_IDS without wall and floor).
 SCANNET_BOX_IDS: tuple[int, ...] = tuple(i for i in SCANNET_TRAIN_IDS if i not in (1, 2))
@@ -274,6 +276,13 @@ def validate_arrays(
             problems.append(f"'normal': dtype {normal.dtype}, expected a floating-point dtype (unit vectors)")
         elif not np.all(np.isfinite(normal)):
             problems.append("'normal': contains NaN or inf")
+    transform = arrays.get("T_world_from_trajectory")
+    if transform is not None:
+        if transform.shape != (4, 4) or transform.dtype.kind != "f":
+            problems.append(f"'T_world_from_trajectory': expected a (4, 4) float transform (a known key: "
+                            f"{KNOWN_EXTRA_KEYS['T_world_from_trajectory'][1]}), got {transform.shape} {transform.dtype}")
+        elif not np.all(np.isfinite(transform)):
+            problems.append("'T_world_from_trajectory': contains NaN or inf")
     color = arrays.get("color")
     if color is not None and n is not None:
         if color.shape != (n, 3):
