@@ -134,3 +134,11 @@ def test_the_dataset_card_links_thumbnails_of_its_first_scenes(small_dataset):
         items.append((f"{m['scene_id']} ({m['split']})", pc.CloudArrays(c.xyz, c.color, c.semantic, c.instance)))
     expected = pc.thumbnail_grid(items, title=f"the first {len(items)} scenes (fused clouds)")
     assert (small_dataset / "thumbnails.png").read_bytes() == sheet.png_bytes(expected)
+
+
+def test_png_and_save_together_write_both(small_dataset, tmp_path, capsys):
+    pic, rrd = tmp_path / "s.png", tmp_path / "s.rrd"
+    assert main(["view", str(small_dataset), "--scene", SCENE, "--png", str(pic), "--save", str(rrd), "--no-views"]) == 0
+    assert pic.is_file() and rrd.is_file() and rrd.stat().st_size > 0
+    out = capsys.readouterr().out
+    assert f"wrote {pic}" in out and f"wrote {rrd}" in out

@@ -249,3 +249,30 @@ def test_thumbnail_grid_lays_out_columns_and_is_deterministic():
     assert g.shape[0] > 3 * 45  # three rows
     with pytest.raises(ContractError, match="no scenes"):
         pc.thumbnail_grid([])
+
+
+def test_grasp_pictures_keep_every_gripper_box_in_view():
+    cloud = _cloud()
+    poses = np.repeat(np.eye(4)[None], 2, axis=0)
+    poses[:, :3, 3] = [(-0.5, 0.0, 1.2), (0.6, 0.4, 1.3)]  # far outside the cloud's objects
+    boxes = np.array([[[-0.04, -0.01, -0.06], [0.04, 0.01, 0.0]]])
+    framing = pc.CloudArrays(np.concatenate([cloud.xyz, poses[:, :3, 3] + 0.04, poses[:, :3, 3] - 0.06]))
+    view = pc.cloud_view(framing, 200, 150, 30.0, 45.0, percentile=0.0)
+    uv, z = view.project(framing.xyz)
+    assert np.all(z > 0) and np.all(uv >= -0.5) and np.all(uv <= [199.5, 149.5])
+    img = pc.grasp_picture(cloud.xyz, cloud.color, poses, boxes, ["failure", "failure"], width=200, height=150)
+    panel = img[8 + sheet.TITLE_PX + 8 + sheet.TITLE_PX + 6:][:150, 8:208]
+    failure = np.all(panel == GRASP_FAILURE, axis=2)
+    assert failure.any()
+    # both grippers are drawn: the failure pixels fall into two separate groups, away from the border
+    cols = np.nonzero(failure.any(axis=0))[0]
+    assert np.max(np.diff(cols)) > 10 and cols.min() > 0 and cols.max() < 199
+
+
+def test_palette_pngs_are_small_deterministic_and_close():
+    img = pc.scene_sheet(_views(1), _cloud(), panel_width=120, cloud_width=160)
+    a, b = sheet.png_bytes(img, colors=64), sheet.png_bytes(img, colors=64)
+    assert a == b and len(a) < len(sheet.png_bytes(img))
+    back = np.asarray(Image.open(io.BytesIO(a)).convert("RGB")).astype(int)
+    assert len({tuple(c) for c in back.reshape(-1, 3)}) <= 64
+    assert np.abs(back - img.astype(int)).mean() < 12  # a palette, not a different picture
