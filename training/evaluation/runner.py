@@ -29,7 +29,6 @@ from pathlib import Path
 
 import numpy as np
 
-from loaders.torch.dataset import load_sample
 from toolkit.errors import FormatError
 from training.evaluation.instance import (
     InstanceEvalConfig,
@@ -157,6 +156,8 @@ def evaluate_folder(
     `progress(name)` is called before each scene; `warn(text)` (default: a line on stderr, None: silent)
     names the unpaired files (see the module docstring), which the result lists as well.
     """
+    from loaders.torch.dataset import load_sample  # torch: imported when evaluating, not for `--help`
+
     gt, pred = Path(gt), Path(pred)
     pairing = pair_scenes(gt, gt_scene_files(gt, exclude=(pred,)), pred, allow_missing)
     if warn is not None and pairing.missing:
