@@ -112,7 +112,7 @@ def run_fuse(args: argparse.Namespace) -> int:
         used = set(result.used)
         cams = np.stack([f.camera.T_world_from_camera for f in frames.frames if f.name in used])
         try:
-            level = find_level(xyz, cams, level_settings)
+            level = find_level(xyz, cams, level_settings, normals=normal)
         except LevelError as exc:
             raise FormatError(f"{frames.folder}: --level {exc}; pass --no-level to keep the trajectory's frame") from None
         xyz, normal = apply_level(level.T_world_from_trajectory, xyz, normal)

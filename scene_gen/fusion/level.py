@@ -10,10 +10,13 @@ Rule (what "support plane" means here):
    normalised; then minus their summed viewing axes (cameras look down at what stands on the support).
    A cue whose axes cancel out (under 0.3 of the cameras agree) is not used. Steps 2-3 run with the first
    cue and, when it finds no support plane (a top-down scan, whose up axes are horizontal), the second.
-2. Horizontal planes: RANSAC (seeded, `toolkit.seeding.make_rng`) on a 2 cm voxel sample of the cloud,
-   only hypotheses within `max_tilt_deg` of that up; each best plane refitted by least squares on its
-   inliers, removed, and the search repeated (up to `max_planes`, each holding >= `min_fraction` of
-   the sample and >= `min_points` points).
+2. Horizontal planes: RANSAC (seeded, `toolkit.seeding.make_rng`) on a 2 cm voxel sample of the cloud.
+   The first, largest plane within `max_tilt_deg` (45) of the cue sets the horizontal (floor, table top
+   or ceiling); later planes must be within `parallel_deg` (10) of it, so a slice through a wall corner
+   is never taken. Each best plane is refitted by least squares on its inliers, removed, and the search
+   repeated (up to `max_planes`, each holding >= `min_fraction` of the sample and >= `min_points`).
+   An inlier is within `distance` of the plane and its normal (the fused cloud's, or estimated on the
+   sample) within `normal_deg` (30) of the plane's: a slice through walls holds no inliers.
 3. Each plane's normal points towards the cameras (their mean signed distance is positive); a plane whose
    cameras-side normal points down (a ceiling, the underside of a shelf) is no support plane.
 4. Planes within `merge_distance` (5 cm) in height of each other are one surface (RANSAC cuts a noisy
@@ -36,6 +39,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from toolkit.errors import FormatError
+from toolkit.extras import require
 from toolkit.seeding import make_rng
 
 
@@ -51,7 +55,9 @@ class LevelSettings:
     max_planes: most horizontal planes extracted.
     min_fraction: a plane holds at least this share of the voxel sample.
     min_points: and at least this many sample points.
-    max_tilt_deg: hypotheses farther than this from the cameras' up are not tried.
+    max_tilt_deg: hypotheses farther than this from the cameras' up cue are not tried (first plane).
+    parallel_deg: later planes are within this of the first plane's normal (parallel surfaces).
+    normal_deg: an inlier's own normal is within this of the plane's (either sign).
     sample_voxel: voxel of the RANSAC sample, metres (one point per cell).
     max_samples: most points in the RANSAC sample (a seeded subset beyond).
     merge_distance: parallel planes closer than this (m) are one surface (layers of a noisy floor).
@@ -62,9 +68,11 @@ class LevelSettings:
     distance: float = 0.01
     iterations: int = 600
     max_planes: int = 6
-    min_fraction: float = 0.02
+    min_fraction: float = 0.005
     min_points: int = 200
     max_tilt_deg: float = 45.0
+    parallel_deg: float = 10.0
+    normal_deg: float = 30.0
     sample_voxel: float = 0.02
     max_samples: int = 60_000
     merge_distance: float = 0.05
@@ -129,17 +137,26 @@ def up_cues(cameras_T: np.ndarray) -> list[tuple[str, np.ndarray]]:
     return cues
 
 
-def _voxel_sample(xyz: np.ndarray, voxel: float, limit: int, rng: np.random.Generator) -> np.ndarray:
-    """One point (the first in array order) per `voxel` cell; a seeded subset of `limit` beyond."""
+def _voxel_sample(xyz: np.ndarray, normals: np.ndarray | None, voxel: float, limit: int,
+                  rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+    """(points, unit normals) of one point (the first in array order) per `voxel` cell, a seeded subset
+    of `limit` beyond. Without `normals`, they are estimated on the sample (Open3D, 30 neighbours within
+    3 voxels; the sign does not matter here)."""
     keys = np.floor(xyz / voxel).astype(np.int64)
     keys -= keys.min(axis=0)
     span = keys.max(axis=0) + 1
     packed = (keys[:, 0] * span[1] + keys[:, 1]) * span[2] + keys[:, 2]
     _, first = np.unique(packed, return_index=True)
-    sample = xyz[np.sort(first)]
-    if len(sample) > limit:
-        sample = sample[np.sort(rng.choice(len(sample), limit, replace=False))]
-    return sample
+    pick = np.sort(first)
+    if len(pick) > limit:
+        pick = pick[np.sort(rng.choice(len(pick), limit, replace=False))]
+    sample = xyz[pick]
+    if normals is not None:
+        return sample, np.asarray(normals, np.float64)[pick]
+    o3d = require("open3d", "levelling (normal estimation)")
+    pcd = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(sample))
+    pcd.estimate_normals(o3d.geometry.KDTreeSearchParamHybrid(radius=3.0 * voxel, max_nn=30))
+    return sample, np.asarray(pcd.normals, np.float64)
 
 
 def fit_plane(points: np.ndarray) -> tuple[np.ndarray, float]:
@@ -150,11 +167,15 @@ def fit_plane(points: np.ndarray) -> tuple[np.ndarray, float]:
     return n, float(-n @ c)
 
 
-def _ransac_plane(pts: np.ndarray, up: np.ndarray, s: LevelSettings, rng: np.random.Generator
-                  ) -> tuple[np.ndarray, float, np.ndarray] | None:
-    """Best near-horizontal plane of `pts`: (normal along +up, d, inlier mask), None without a hypothesis."""
+def _ransac_plane(pts: np.ndarray, nrm: np.ndarray, up: np.ndarray, tilt_deg: float, s: LevelSettings,
+                  rng: np.random.Generator) -> tuple[np.ndarray, float, np.ndarray] | None:
+    """Best plane of `pts` within `tilt_deg` of `up`: (normal along +up, d, inlier mask), None without a
+    hypothesis. Inliers lie within `distance` of the plane AND have a normal within `normal_deg` of its
+    normal (so a horizontal slice through walls, whose points face sideways, holds no inliers)."""
     n_pts = len(pts)
-    score = pts if n_pts <= 6000 else pts[rng.choice(n_pts, 6000, replace=False)]
+    cos_n = np.cos(np.radians(s.normal_deg))
+    pick = slice(None) if n_pts <= 6000 else rng.choice(n_pts, 6000, replace=False)
+    score, score_n = pts[pick], nrm[pick]
     idx = rng.integers(0, n_pts, (s.iterations, 3))
     a, b, c = pts[idx[:, 0]], pts[idx[:, 1]], pts[idx[:, 2]]
     normals = np.cross(b - a, c - a)
@@ -163,47 +184,56 @@ def _ransac_plane(pts: np.ndarray, up: np.ndarray, s: LevelSettings, rng: np.ran
     normals[ok] /= length[ok, None]
     cos = normals @ up
     normals[cos < 0] *= -1
-    ok &= np.abs(cos) >= np.cos(np.radians(s.max_tilt_deg))
+    ok &= np.abs(cos) >= np.cos(np.radians(tilt_deg))
     if not ok.any():
         return None
     normals, a = normals[ok], a[ok]
     d = -np.einsum("ij,ij->i", normals, a)
-    counts = (np.abs(score @ normals.T + d) < s.distance).sum(axis=0)
+    counts = ((np.abs(score @ normals.T + d) < s.distance) & (np.abs(score_n @ normals.T) > cos_n)).sum(axis=0)
     best = int(np.argmax(counts))  # first of the ties: deterministic
     n, dd = normals[best], float(d[best])
-    mask = np.abs(pts @ n + dd) < s.distance
+
+    def inliers(n, dd):
+        return (np.abs(pts @ n + dd) < s.distance) & (np.abs(nrm @ n) > cos_n)
+
+    mask = inliers(n, dd)
     for _ in range(2):  # least-squares refits on the inliers
         if mask.sum() < 3:
             break
         n, dd = fit_plane(pts[mask])
         if n @ up < 0:
             n, dd = -n, -dd
-        mask = np.abs(pts @ n + dd) < s.distance
+        mask = inliers(n, dd)
     return n, dd, mask
 
 
-def _planes_for_cue(pts: np.ndarray, up: np.ndarray, centres: np.ndarray, s: LevelSettings,
+def _planes_for_cue(pts: np.ndarray, nrm: np.ndarray, up: np.ndarray, centres: np.ndarray, s: LevelSettings,
                     rng: np.random.Generator) -> list[Plane]:
+    """Support planes of the sample under one cue: the largest plane within max_tilt_deg of the cue sets
+    the horizontal (floor, table top or ceiling alike); then only planes within parallel_deg of it."""
     need = max(s.min_points, int(np.ceil(s.min_fraction * len(pts))))
     found_planes: list[tuple[np.ndarray, float, np.ndarray]] = []
-    remaining = pts
+    remaining, rem_n = pts, nrm
+    ref, tilt = up, s.max_tilt_deg
     for _ in range(s.max_planes):
         if len(remaining) < max(need, 3):
             break
-        found = _ransac_plane(remaining, up, s, rng)
+        found = _ransac_plane(remaining, rem_n, ref, tilt, s, rng)
         if found is None:
             break
         n, d, mask = found
         if mask.sum() < need:
             break
+        if tilt == s.max_tilt_deg:  # the first, largest plane: the others must be parallel to it
+            ref, tilt = n, s.parallel_deg
         if float(np.mean(centres @ n + d)) < 0:  # normal towards the cameras
             n, d = -n, -d
         if n @ up > 0:  # cameras above it: a support plane (a ceiling's cameras-side normal points down)
             found_planes.append((n, d, remaining[mask]))
-        remaining = remaining[~mask]
+        remaining, rem_n = remaining[~mask], rem_n[~mask]
     if not found_planes:
         return []
-    ref = max(found_planes, key=lambda f: len(f[2]))[0]  # heights along the largest plane's normal
+    # heights along the first plane's normal, turned towards the cue
     return [Plane(n, d, len(inl), float(np.median(inl @ ref))) for n, d, inl in found_planes]
 
 
@@ -220,18 +250,18 @@ def surfaces(planes: list[Plane], merge: float) -> list[list[Plane]]:
     return groups
 
 
-def horizontal_planes(xyz: np.ndarray, cameras_T: np.ndarray, settings: LevelSettings = LevelSettings()
-                      ) -> tuple[list[Plane], tuple[str, np.ndarray], int]:
+def horizontal_planes(xyz: np.ndarray, cameras_T: np.ndarray, settings: LevelSettings = LevelSettings(),
+                      normals: np.ndarray | None = None) -> tuple[list[Plane], tuple[str, np.ndarray], int]:
     """(support planes with the cameras above them, the cue (name, unit vector) they were found with, the
     sample size) of a cloud; steps 1-3 of the module docstring. The first cue of `up_cues` that finds any
     support plane is used."""
     s = settings
     rng = make_rng(s.seed, "level-ransac")
     centres = np.asarray(cameras_T, np.float64).reshape(-1, 4, 4)[:, :3, 3]
-    pts = _voxel_sample(np.asarray(xyz, np.float64), s.sample_voxel, s.max_samples, rng)
+    pts, nrm = _voxel_sample(np.asarray(xyz, np.float64), normals, s.sample_voxel, s.max_samples, rng)
     cues = up_cues(cameras_T)
     for cue in cues:
-        planes = _planes_for_cue(pts, cue[1], centres, s, rng)
+        planes = _planes_for_cue(pts, nrm, cue[1], centres, s, rng)
         if planes:
             return planes, cue, len(pts)
     return [], cues[0], len(pts)
@@ -253,12 +283,16 @@ def smallest_rotation(n: np.ndarray, to: tuple[float, float, float] = (0.0, 0.0,
     return np.eye(3) + vx + vx @ vx / (1.0 + c)
 
 
-def find_level(xyz: np.ndarray, cameras_T: np.ndarray, settings: LevelSettings = LevelSettings()) -> Level:
+def find_level(xyz: np.ndarray, cameras_T: np.ndarray, settings: LevelSettings = LevelSettings(),
+               normals: np.ndarray | None = None) -> Level:
     """The levelling of an (N, 3) cloud (trajectory frame, metres) seen by cameras with (M, 4, 4)
-    T_world_from_camera poses; see the module docstring. LevelError when no horizontal plane is found."""
+    T_world_from_camera poses; `normals` (N, 3) the cloud's unit normals (the fused ones; estimated on
+    the RANSAC sample when None). See the module docstring. LevelError when no support plane is found."""
     s = settings
     xyz = np.asarray(xyz, np.float64)
-    planes, cue, n_sample = horizontal_planes(xyz, cameras_T, s)
+    planes, cue, n_sample = horizontal_planes(xyz, cameras_T, s, normals)
+    cos_n = np.cos(np.radians(s.normal_deg))
+    facing = np.ones(len(xyz), bool)
     if not planes:
         need = max(s.min_points, int(np.ceil(s.min_fraction * n_sample)))
         raise LevelError(
@@ -270,14 +304,16 @@ def find_level(xyz: np.ndarray, cameras_T: np.ndarray, settings: LevelSettings =
     centres = np.asarray(cameras_T, np.float64).reshape(-1, 4, 4)[:, :3, 3]
     n, d = support.normal, support.d
     for _ in range(2):  # refit on the full-resolution cloud
-        mask = np.abs(xyz @ n + d) < s.distance
+        if normals is not None:
+            facing = np.abs(np.asarray(normals, np.float64) @ n) > cos_n
+        mask = (np.abs(xyz @ n + d) < s.distance) & facing
         if mask.sum() < 3:
             break
         n, d = fit_plane(xyz[mask])
         if float(np.mean(centres @ n + d)) < 0:
             n, d = -n, -d
     dist = xyz @ n + d
-    mask = np.abs(dist) < s.distance
+    mask = (np.abs(dist) < s.distance) & facing
     rms = float(np.sqrt(np.mean(dist[mask] ** 2))) if mask.any() else 0.0
     T = np.eye(4)
     T[:3, :3] = smallest_rotation(n)

@@ -205,3 +205,48 @@ def test_the_odometry_log_chosen_explicitly_is_what_is_used(real_folder, tmp_pat
     assert _run(capsys, str(folder), "--out", str(ref), "--trajectory", str(files["trajectory"]), "--intrinsics",
                 str(files["intrinsics"]), "--no-level", "--max-frames", "2", "--no-progress")[0] == 0
     assert not np.array_equal(_load(out)["xyz"][:100], _load(ref)["xyz"][:100])  # the drifted poses moved the cloud
+
+
+@pytest.fixture(scope="module")
+def table_only_folder(tmp_path_factory):
+    """A scan that sees a table top and its objects but no floor: no room, no floor slab, no chairs, and of
+    the table only its top slab (legs and bases end near the floor, a plane of their own)."""
+    cfg = resolve_generate_config("vanilla", None, (*SMALL, "scene.room=false", "scene.floor=false", "scene.chairs=[0,0]"))
+    scene = compose_scene("id0", 8, cfg.scene).scene
+
+    def bottom(e):
+        v = np.asarray(e.asset.vertices, np.float64)
+        return float((v @ e.T_world_from_object[:3, :3].T + e.T_world_from_object[:3, 3])[:, 2].min())
+
+    scene = replace(scene, background=tuple(b for b in scene.background if bottom(b) > scene.table_top_height - 0.1))
+    assert scene.background  # the top slab
+    views = [v.measured for v in scan_scene(scene, replace(cfg.sensor, num_views=4), seed=1)]
+    folder = tmp_path_factory.mktemp("table_only") / "scan"
+    T = redwood_frame()
+    files = write_real_folder(views, folder, T)
+    return scene, folder, files, T
+
+
+def test_only_a_table_top_visible_goes_to_plane_height(table_only_folder, tmp_path, capsys):
+    # decided: the table top is then the lowest (the only) horizontal plane: it goes to z = --plane-height
+    # (default 0, and the summary says the floor is not at z = 0); --plane-height H puts the unseen floor there
+    scene, folder, files, T_traj_from_world = table_only_folder
+    common = ("--trajectory", str(files["trajectory"]), "--intrinsics", str(files["intrinsics"]), "--no-progress")
+    h = scene.table_top_height
+    for height, expected in ((None, 0.0), (h, h)):
+        out = tmp_path / f"t{height}.npz"
+        rc, stdout, err = _run(capsys, str(folder), "--out", str(out), *common,
+                               *(["--plane-height", str(height)] if height is not None else []))
+        assert rc == 0, err
+        assert "level: support plane = the only horizontal plane found" in stdout and "--plane-height" in stdout
+        arrays = _load(out)
+        T_world = np.linalg.inv(T_traj_from_world) @ np.linalg.inv(arrays[TRANSFORM_KEY])
+        xyz = arrays["xyz"].astype(np.float64)
+        world = xyz @ T_world[:3, :3].T + T_world[:3, 3]
+        top = (np.abs(world[:, 2] - h) < 0.01) & (np.abs(world[:, :2]).max(axis=1) < 0.25)
+        assert top.sum() > 500
+        n, c = _lstsq_plane(xyz[top])
+        assert np.degrees(np.arccos(n[2])) < 1.0 and abs(c[2] - expected) < 0.005
+    # --plane-height needs --level
+    rc, _, err = _run(capsys, str(folder), "--out", str(tmp_path / "x.npz"), *common, "--no-level", "--plane-height", "0.7")
+    assert rc == 2 and "--plane-height given with --no-level" in err and not (tmp_path / "x.npz").exists()
