@@ -6,7 +6,8 @@ Every format keeps the same dataset layout; only the scene entries differ:
     pointcept  <root>/TO-<variant>/<split>/<name>/{coord,color,segment,instance,bbox}.npy + meta.json
     ply        <root>/TO-<variant>/<split>/<name>.ply
 
-`meta_data/` (split lists and class means) is copied byte for byte, so split lists keep working.
+`meta_data/` (split lists and class means) is copied byte for byte, so split lists keep working (with
+`skip_invalid`, the lines naming a skipped scene are dropped from the copies and listed in the report).
 Sources must be regular files or folders (a FIFO or a device is refused, never opened). Output paths
 are built only from validated names (`loaders.names`): a scene or folder name that is `.`/`..`,
 empty, holds a separator or control character or is not UTF-8 is renamed (reported with a
@@ -39,6 +40,7 @@ from loaders.names import MAX_NAME_BYTES, NameAllocator, check_inside, sanitise,
 from loaders.ply import read_scene_ply, write_scene_ply
 from loaders.pointcept import folder_labels, is_scene_folder, scene_arrays_from_folder, write_scene_folder
 from loaders.settings import ReadLimits
+from loaders.toscene.layout import default_data_dir, split_candidates
 from loaders.toscene.reader import FormatWarning, SceneFormatError, emit_warnings, read_scene, validate_arrays
 from toolkit.errors import ConfigError, FormatError, OutputError
 from toolkit.io import pid_alive, temporary_owner, write_bytes_atomic, write_json_atomic, write_npz_atomic
@@ -501,6 +503,7 @@ def convert_dataset(
         if len(invalid) == len(entries):
             raise ConvertRefused(src, invalid, len(entries))
         report = None
+        dropped = _drop_skipped_from_split_lists(src, meta_files, staged, {i.path for i in invalid}) if invalid else []
         if skip_invalid:
             report = dst / REPORT_NAME
             write_json_atomic(stage / REPORT_NAME, {
@@ -512,7 +515,7 @@ def convert_dataset(
                 "converted": len(entries) - len(invalid),
                 "skipped": [{"path": _rel(i.path, src), "reason": i.reason} for i in invalid],
                 "meta_data_files": len(meta_files),
-                "note": "split lists in meta_data are copied as they are and may still name skipped scenes",
+                "split_lines_dropped": dropped,
             })
         if not existed:
             staging.commit([(stage, dst)])
@@ -525,6 +528,37 @@ def convert_dataset(
     return ConvertResult(fmt, to, len(entries) - len(invalid), len(meta_files), dst, tuple(renamed),
                          skipped=tuple(invalid), report=report,
                          label_map=None if labels is None else labels.name)
+
+
+def _drop_skipped_from_split_lists(src: Path, meta_files: list[Path], staged: dict[Path, Path],
+                                   skipped: set[Path]) -> list[dict[str, str]]:
+    """Rewrite the staged copies of split lists (`meta_data/TO-<variant>/<split>.txt`) without the lines
+    that name a skipped scene (resolved as `loaders.toscene.layout` does); other lines are kept byte for
+    byte. Returns one {"list", "line"} per dropped line."""
+    dropped: list[dict[str, str]] = []
+    for p in meta_files:
+        if p.suffix != ".txt":
+            continue
+        base = default_data_dir(p)
+        if base is None:
+            continue
+        try:
+            raw = p.read_bytes().decode("utf-8")
+        except (OSError, UnicodeDecodeError):
+            continue  # copied as is: not a split list this reader understands
+        keep, changed = [], False
+        for line in raw.splitlines(keepends=True):
+            text = line.strip()
+            if text and not text.startswith("#"):
+                hit = next((base / n for n in split_candidates(text) if (base / n).is_file()), None)
+                if hit is not None and hit in skipped:
+                    dropped.append({"list": _rel(p, src), "line": text})
+                    changed = True
+                    continue
+            keep.append(line)
+        if changed:
+            write_bytes_atomic(staged[p], "".join(keep).encode("utf-8"))
+    return dropped
 
 
 def _convert_one(src: Path, dst: Path, to: str, fmt: str, limits: ReadLimits | None, labels) -> ConvertResult:

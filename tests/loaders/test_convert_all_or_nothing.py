@@ -53,6 +53,10 @@ def _dataset(root: Path) -> list[Path]:
     return files
 
 
+def lines_of(path: Path) -> list[str]:
+    return path.read_text().splitlines()
+
+
 def _nan_scene(path: Path) -> None:
     a = scene_arrays(n=300, k=3, seed=99)
     a["xyz"][5] = np.nan
@@ -84,14 +88,19 @@ def test_one_bad_file_among_20_refuses_everything_and_skip_invalid_converts_19(t
     assert report["skipped"][0]["path"] == "TO-vanilla/train/id4.npz" and "NaN" in report["skipped"][0]["reason"]
     meta_files = [f for f in (tmp_path / "TO-Scene" / "meta_data").rglob("*") if f.is_file()]
     assert report["label_map"] == "toscene52" and report["meta_data_files"] == len(meta_files) == 3
+    assert "id4" in lines_of(tmp_path / "TO-Scene" / "meta_data" / "TO-vanilla" / "train.txt")[4]
     assert "converted 19 scene(s)" in res.stdout and str(out / "convert_report.json") in res.stdout
     assert "skipped TO-Scene" in res.stdout or "id4.npz" in res.stdout
     assert not [p for p in out.parent.iterdir() if ".tmp-" in p.name]
-    # meta_data is copied byte for byte (its split list still names the skipped scene, as the report says)
+    # meta_data is copied byte for byte, except that the train list loses the skipped scene's line
+    train_list = tmp_path / "TO-Scene" / "meta_data" / "TO-vanilla" / "train.txt"
     for f in (tmp_path / "TO-Scene" / "meta_data").rglob("*"):
-        if f.is_file():
+        if f.is_file() and f != train_list:
             assert (out / f.relative_to(tmp_path / "TO-Scene")).read_bytes() == f.read_bytes()
-    assert "split lists" in report["note"]
+    lines = train_list.read_text().splitlines()
+    assert report["split_lines_dropped"] == [{"list": "meta_data/TO-vanilla/train.txt", "line": lines[4]}]
+    copied = (out / "meta_data" / "TO-vanilla" / "train.txt").read_text().splitlines()
+    assert copied == lines[:4] + lines[5:]
 
 
 def test_every_bad_file_is_named_grouped_by_reason(tmp_path):
@@ -155,6 +164,18 @@ def test_a_writer_crash_leaves_nothing_under_the_destination_name(tmp_path, monk
     with pytest.raises(OSError):
         convert_dataset(tmp_path / "ds", tmp_path / "out" / "dst", to="toscene", progress=False)
     assert len(calls) == 7 and sorted(os.listdir(tmp_path)) == ["ds"]
+
+
+def test_skip_invalid_toscene_output_keeps_working_split_lists(tmp_path):
+    files = _dataset(tmp_path / "ds")
+    _nan_scene(files[2])
+    result = convert_dataset(tmp_path / "ds", tmp_path / "copy", to="toscene", progress=False, skip_invalid=True)
+    assert result.scenes == 19 and [i.path for i in result.skipped] == [files[2]]
+    listed = read_split_list(tmp_path / "copy" / "meta_data" / "TO-vanilla" / "train.txt")
+    assert [p.name for p in listed] == [f.name for f in files[:10] if f != files[2]]
+    for f in files:
+        out = tmp_path / "copy" / f.relative_to(tmp_path / "ds")
+        assert out.exists() == (f != files[2]) and (f == files[2] or out.read_bytes() == f.read_bytes())
 
 
 def test_all_invalid_with_skip_invalid_is_refused_and_a_single_scene_is_checked_first(tmp_path):
