@@ -35,7 +35,9 @@ still logged). The re-rendered camera poses must equal those recorded in scene.j
 generator has changed since the dataset was made, and the command stops: pass --no-views).
 
 `--save FILE.rrd` writes the recording atomically (a temporary file beside it, renamed once complete
-and readable); `--spawn` opens the rerun viewer; both may be given, one is required.
+and readable); `--spawn` opens the rerun viewer; `--png FILE.png` writes a contact sheet of the scene
+instead, no display or GL needed (`scene_gen.dataset.view_png`). Any of the three may be combined; one is
+required.
 Bad input (a missing scene, a file that is not TO-Scene, an unwritable --save path) is a one-line
 error with exit status 2, and nothing is written.
 """
