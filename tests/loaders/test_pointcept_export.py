@@ -126,3 +126,30 @@ def test_coordinates_beyond_float32_are_refused_and_label_map_only_for_pointcept
     with pytest.raises(ToolkitError, match="unknown label map 'toscene99'"):
         convert_scene(ok, tmp_path / "id1", to="pointcept", label_map="toscene99")
     assert sorted(os.listdir(tmp_path)) == ["id0.npz", "id1.npz"]
+
+
+def test_version_1_folders_still_read(tmp_path):
+    """A folder as the previous writer made it: raw ids in segment.npy, instance 0 = background, stored
+    dtypes kept where float32/uint8 could not hold them, meta.json version 1."""
+    from loaders.pointcept import read_scene_folder, toscene_labels
+
+    a = scene_arrays(n=300, k=3, xyz_dtype=np.float64, label_dtype=np.int64)
+    a["xyz"] = a["xyz"] + 1e-9
+    folder = tmp_path / "id5"
+    folder.mkdir()
+    files = {"coord": a["xyz"], "color": a["color"], "segment": a["semantic_label"].astype(np.int32),
+             "instance": a["instance_label"].astype(np.int32), "bbox": a["bbox"]}
+    for stem, arr in files.items():
+        np.save(folder / f"{stem}.npy", arr)
+    meta = {"format": "tabletop.pointcept_scene", "version": 1, "name": "id5", "keys": list(a),
+            "dtypes": {k: v.dtype.str for k, v in a.items()}, "files": {k: v.dtype.str for k, v in files.items()},
+            "compressed": False, "num_points": 300, "segment": "raw TO-Scene semantic ids"}
+    (folder / "meta.json").write_text(json.dumps(meta))
+    back = load_scene(folder).arrays
+    assert list(back) == list(a) and all(back[k].dtype == a[k].dtype and np.array_equal(back[k], a[k]) for k in a)
+    sem, inst = toscene_labels(*read_scene_folder(folder))
+    assert np.array_equal(sem, a["semantic_label"]) and np.array_equal(inst, a["instance_label"])
+    # re-exported, it becomes a version-2 folder with indices
+    out = convert_scene(folder, tmp_path / "v2", to="pointcept")
+    assert json.loads((out / "meta.json").read_text())["version"] == 2
+    assert np.array_equal(np.load(out / "segment.npy"), _index_of(a["semantic_label"]))
