@@ -196,3 +196,28 @@ def test_save_records_each_scene_with_its_predictions(trained, tmp_path):
         assert ids is not None and np.array_equal(ids, pred["instance"])
         assert len(vecs(logged["Points3D:positions"], 3)) == len(pred["semantic"])
     assert json.loads((out / "segment.json").read_text())["recording"] == str(rrd)
+
+
+def test_segment_and_evaluate_follow_the_progress_policy(trained, tmp_path, capsys):
+    """Off a terminal: per-scene lines and a final progress line on stderr; --quiet: nothing at all, the
+    result files still written (and the same)."""
+    capsys.readouterr()
+    assert segment(trained, tmp_path / "loud") == 0
+    cap = capsys.readouterr()
+    lines = cap.err.splitlines()
+    assert [ln.split(":")[0] for ln in lines[:4]] == ["id0", "id1", "id2", "id3"]
+    assert lines[-1].startswith("segment: 4/4 scene (100 %), done in") and "\r" not in cap.err
+    assert cap.out.startswith("segmented 4 scene(s)")
+    assert segment(trained, tmp_path / "quiet", "--quiet") == 0
+    cap = capsys.readouterr()
+    assert cap.out == "" and cap.err == ""
+    for name in ("id0.npz", "id3.npz"):
+        assert (tmp_path / "quiet" / name).read_bytes() == (tmp_path / "loud" / name).read_bytes()
+    args = ["evaluate", "--pred", str(tmp_path / "loud"), "--gt", str(trained["scenes"])]
+    assert tabletop([*args, "--out", str(tmp_path / "r1")]) == 0
+    cap = capsys.readouterr()
+    assert "evaluate: 4/4 scene (100 %), done in" in cap.err and "mIoU" in cap.out
+    assert tabletop([*args, "--out", str(tmp_path / "r2"), "--quiet"]) == 0
+    cap = capsys.readouterr()
+    assert cap.out == "" and cap.err == ""
+    assert (tmp_path / "r2" / "evaluation.json").read_bytes() == (tmp_path / "r1" / "evaluation.json").read_bytes()

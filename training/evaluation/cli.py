@@ -20,14 +20,32 @@ from training.evaluation.runner import evaluate_folder
 
 
 def run_evaluate(args: argparse.Namespace) -> int:
+    import sys
+
+    from toolkit.progress import progress, progress_mode, say
+
     if args.min_region_size < 1:
         raise ConfigError(f"--min-region-size must be >= 1, got {args.min_region_size}")
     cfg = InstanceEvalConfig(min_region_size=args.min_region_size, background_void=not args.strict_background)
-    result = evaluate_folder(args.pred, args.gt, cfg, allow_missing=args.allow_missing)
-    print(summary_table(result), end="")
+    warn = None if args.quiet else (lambda text: print(text, file=sys.stderr))
+    bar = None
+
+    def step(name: str, total: int) -> None:
+        nonlocal bar
+        if bar is None:
+            bar = progress(total=total, desc="evaluate", unit="scene", mode=progress_mode(args), min_total=2)
+        bar.set_postfix_str(name)
+        bar.update(1)
+
+    try:
+        result = evaluate_folder(args.pred, args.gt, cfg, allow_missing=args.allow_missing, progress=step, warn=warn)
+    finally:
+        if bar is not None:
+            bar.close()
+    say(args, summary_table(result).rstrip("\n"))
     if args.out is not None:
         written = write_report(result, args.out)
-        print(f"report written to {args.out}: {', '.join(sorted(p.name for p in written.values()))}")
+        say(args, f"report written to {args.out}: {', '.join(sorted(p.name for p in written.values()))}")
     return 0
 
 
@@ -72,4 +90,7 @@ def register_evaluate(sub: argparse._SubParsersAction) -> None:
         default=100,
         help="ground-truth instances smaller than this are ignored (default 100, ScanNet)",
     )
+    from toolkit.progress import add_progress_flags
+
+    add_progress_flags(p)  # progress over the scenes; --quiet: only the --out files (and errors)
     p.set_defaults(func=run_evaluate)

@@ -148,12 +148,12 @@ def evaluate_folder(
     gt: str | os.PathLike[str],
     cfg: InstanceEvalConfig = _DEFAULT_CFG,
     allow_missing: bool = False,
-    progress: Callable[[str], None] | None = None,
+    progress: Callable[[str, int], None] | None = None,
     warn: Callable[[str], None] | None = lambda text: print(text, file=sys.stderr),
 ) -> EvaluationResult:
     """Semantic and instance metrics of the predictions in `pred` against the scenes in `gt`.
 
-    `progress(name)` is called before each scene; `warn(text)` (default: a line on stderr, None: silent)
+    `progress(name, number of scenes)` is called after each scene; `warn(text)` (default: a line on stderr, None: silent)
     names the unpaired files (see the module docstring), which the result lists as well.
     """
     from loaders.torch.dataset import load_sample  # torch: imported when evaluating, not for `--help`
@@ -172,8 +172,6 @@ def evaluate_folder(
     with_instances: list[bool] = []
     overlapping = 0
     for gt_file, pred_file in pairing.pairs:
-        if progress is not None:
-            progress(gt_file.name)
         sample = load_sample(gt_file, mmap=False)
         if "segment_raw" not in sample:
             raise FormatError(f"{gt_file}: a scene without labels (test split) cannot be evaluated")
@@ -194,6 +192,8 @@ def evaluate_folder(
             n_pred = len(p.scores)
         n_gt = int(len(np.unique(instance[instance > 0])))
         scenes.append(SceneSummary(scene_name(gt_file), n_points, n_gt, n_pred, oa))
+        if progress is not None:
+            progress(scene_name(gt_file), len(pairing.pairs))
     if any(with_instances) and not all(with_instances):
         without = [s.name for s, w in zip(scenes, with_instances, strict=True) if not w]
         raise FormatError(

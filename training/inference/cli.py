@@ -40,7 +40,7 @@ def scene_inputs(inputs: list[str]) -> list[tuple[str, Path]]:
     return list(dict.fromkeys(named))
 
 
-def _segment_one(seg, name: str, path: Path, out: Path, rec) -> dict:
+def _segment_one(seg, name: str, path: Path, out: Path, rec, detail) -> dict:
     """Predict one scene, write `out/<name>.npz` (and log it to `rec` when given); its run record."""
     from loaders.torch.dataset import load_sample
     from toolkit.taxonomy import class_name
@@ -57,13 +57,14 @@ def _segment_one(seg, name: str, path: Path, out: Path, rec) -> dict:
         rgb = np.clip(np.rint(sample["color"]), 0, 255).astype(np.uint8)  # load_sample: float 0-255
         log_labelled_cloud(rec, f"world/{name}/prediction", sample["coord"], color=rgb, semantic=pred.semantic,
                            instance=pred.instance, instance_names=names)
-    print(f"{name}: {len(pred.semantic)} points ({pred.num_voxels} voxels), {len(pred.scores)} instances, "
-          f"{time.perf_counter() - t0:.2f} s", file=sys.stderr)
+    detail(f"{name}: {len(pred.semantic)} points ({pred.num_voxels} voxels), {len(pred.scores)} instances, "
+           f"{time.perf_counter() - t0:.2f} s")
     return {"name": name, "source": str(path), "points": len(pred.semantic), "voxels": pred.num_voxels,
             "instances": len(pred.scores)}
 
 
 def run_segment(args: argparse.Namespace) -> int:
+    from toolkit.progress import progress, progress_mode, resolve_mode, say
     from training.inference.segment import Segmenter
 
     if not 0.0 <= args.nms_iou <= 1.0:
@@ -90,7 +91,16 @@ def run_segment(args: argparse.Namespace) -> int:
 
             rec = stack.enter_context(open_recording(args.save))
             log_world(rec)  # z up and the class annotation context
-        records = [_segment_one(seg, name, path, out, rec) for name, path in scenes]
+        mode = progress_mode(args)
+        # one line per scene unless quiet; on a terminal the bar shows the scene instead
+        bar_mode = resolve_mode(mode) == "bar"
+        records = []
+        with progress(total=len(scenes), desc="segment", unit="scene", mode=mode, min_total=2) as bar:
+            for name, path in scenes:
+                bar.set_postfix_str(name)
+                records.append(_segment_one(seg, name, path, out, rec, detail=(
+                    (lambda text: None) if bar_mode or args.quiet else (lambda text: print(text, file=sys.stderr)))))
+                bar.update(1)
     write_json_atomic(
         out / "segment.json",
         {
@@ -108,7 +118,7 @@ def run_segment(args: argparse.Namespace) -> int:
             "recording": None if args.save is None else str(args.save),
         },
     )
-    print(f"segmented {len(records)} scene(s) into {out}")
+    say(args, f"segmented {len(records)} scene(s) into {out}")
     return 0
 
 
@@ -142,4 +152,7 @@ def register_segment(sub: argparse._SubParsersAction) -> None:
                    help="smallest instance, in voxels (default 50 at 4 mm voxels, fewer for coarser models)")
     p.add_argument("--save", default=None, metavar="FILE.rrd",
                    help="also write a rerun recording of the clouds with predicted classes and instances")
+    from toolkit.progress import add_progress_flags
+
+    add_progress_flags(p)  # a bar over the scenes; --no-progress keeps the per-scene lines, --quiet drops all
     p.set_defaults(func=run_segment)
