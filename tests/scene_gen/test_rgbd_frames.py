@@ -401,3 +401,94 @@ def test_decode_depth_keeps_zero_invalid():
     d = decode_depth(raw, 1000.0)
     assert d.dtype == np.float32 and d[0, 0] == 0 and d[0, 1] == np.float32(1.0) * np.float32(0.001)
     assert d[0, 2] == pytest.approx(65.535)
+
+
+# ----------------------------------------------------------------------------------- which files
+
+
+def test_redwood_trajectory_choice(tmp_path):
+    views = synthetic_views(2, unit=1e-3)
+    write_redwood_folder(views, tmp_path / "rw")
+    log = tmp_path / "rw/trajectory.log"
+    other = [v.camera.T_world_from_camera.copy() for v in views]
+    for T in other:
+        T[:3, 3] += 0.25
+    text = []
+    for i, T in enumerate(other):
+        text += [f"{i} {i} {i + 1}", *(" ".join(repr(float(x)) for x in row) for row in T)]
+    (tmp_path / "rw/odometry.log").write_text("\n".join(text) + "\n")
+    with pytest.raises(FormatError, match=r"several \*\.log files \(odometry\.log, trajectory\.log\).*--trajectory"):
+        read_frames(tmp_path / "rw")
+    for chosen, poses in ((log, [v.camera.T_world_from_camera for v in views]), (tmp_path / "rw/odometry.log", other)):
+        fs = read_frames(tmp_path / "rw", trajectory=chosen)
+        assert fs.trajectory == chosen
+        assert all(np.array_equal(c.T_world_from_camera, T) for c, T in zip(fs.cameras, poses, strict=True))
+    # a trajectory outside the folder: the folder needs no *.log of its own
+    moved = tmp_path / "poses.log"
+    log.rename(moved)
+    (tmp_path / "rw/odometry.log").unlink()
+    assert read_frames(tmp_path / "rw", trajectory=moved).trajectory == moved
+    with pytest.raises(FormatError, match=r"missing\.log: trajectory file not found"):
+        read_frames(tmp_path / "rw", trajectory=tmp_path / "missing.log")
+    write_frames(views, tmp_path / "ours")
+    with pytest.raises(FormatError, match="keeps its poses in frames.json"):
+        read_frames(tmp_path / "ours", trajectory=moved)
+
+
+def test_redwood_intrinsics_file_choice(tmp_path):
+    views = synthetic_views(2, unit=1e-3)
+    folder = write_redwood_folder(views, tmp_path / "rw")
+    standard = folder / "camera_intrinsic.json"
+    fs = read_frames(folder)
+    assert fs.intrinsics_source == f"file {standard}" and fs.intrinsics == K
+    # any other name: the one intrinsics JSON is used (plain fx/fy/cx/cy too, size from the images)
+    renamed = folder / "d435_calibration.json"
+    standard.rename(renamed)
+    (folder / "config.json").write_text(json.dumps({"voxel_size": 0.01}))  # not intrinsics: passed over, noted
+    fs = read_frames(folder)
+    assert fs.intrinsics_source == f"file {renamed}" and fs.intrinsics == K
+    assert any("config.json holds no intrinsics" in n for n in fs.notes)
+    (folder / "plain.json").write_text(json.dumps({"fx": 40.0, "fy": 40.0, "cx": 31.5, "cy": 23.5}))
+    with pytest.raises(FormatError, match=r"several intrinsics files \(d435_calibration\.json, plain\.json\).*--intrinsics"):
+        read_frames(folder)
+    assert read_frames(folder, intrinsics=folder / "plain.json").intrinsics == CameraIntrinsics(64, 48, 40.0, 40.0, 31.5, 23.5)
+    assert read_frames(folder, intrinsics=folder / "plain.json").intrinsics_source == f"file {folder / 'plain.json'}"
+    (folder / "plain.json").unlink()
+    # named like intrinsics but unreadable as such: an error, never the default
+    (folder / "intrinsic_left.json").write_text(json.dumps({"focal": 40.0}))
+    with pytest.raises(FormatError, match=r"intrinsic_left\.json: named like an intrinsics file but holds no intrinsics"):
+        read_frames(folder)
+    (folder / "intrinsic_left.json").unlink()
+    renamed.unlink()
+    # no intrinsics file at all: the built-in default, named as such (and here the wrong size: an error)
+    with pytest.raises(FormatError, match="image is 64x48 but the intrinsics are 640x480"):
+        read_frames(folder)
+    from scene_gen.fusion.intrinsics import DEFAULT_INTRINSICS_NAME, find_intrinsics_file
+
+    assert find_intrinsics_file(folder)[0] is None and DEFAULT_INTRINSICS_NAME.startswith("built-in default")
+
+
+def test_tum_sources_and_trajectory_override(tmp_path):
+    views = synthetic_views(2, unit=1.0 / 5000.0)
+    spec = write_tum_folder(views, tmp_path, with_decoys=False)
+    fs = read_frames(tmp_path, intrinsics=spec)
+    assert fs.trajectory == tmp_path / "groundtruth.txt" and fs.intrinsics_source == f"file {spec}"
+    alt = tmp_path / "slam_poses.txt"
+    lines = (tmp_path / "groundtruth.txt").read_text().splitlines()
+    shifted = []
+    for line in lines:
+        if line.startswith("#"):
+            shifted.append(line)
+            continue
+        f = line.split()
+        shifted.append(" ".join([f[0], str(float(f[1]) + 1.0), *f[2:]]))
+    alt.write_text("\n".join(shifted) + "\n")
+    moved = read_frames(tmp_path, intrinsics=spec, trajectory=alt)
+    assert moved.trajectory == alt
+    for a, b in zip(fs.cameras, moved.cameras, strict=True):
+        assert np.allclose(b.T_world_from_camera[:3, 3] - a.T_world_from_camera[:3, 3], [1.0, 0.0, 0.0])
+    with pytest.raises(FormatError, match="image is 64x48 but the intrinsics are 640x480"):  # fr1 is 640x480
+        read_frames(tmp_path, intrinsics="fr1")
+    from scene_gen.fusion.intrinsics import describe_spec
+
+    assert describe_spec("FR1") == "TUM Freiburg calibration fr1"
