@@ -2,7 +2,8 @@
 recording of one generated scene.
 
 PATH is one of
-    * a dataset root (what `tabletop generate --out DIR` made) with `--scene id3` (or `--scene 3`);
+    * a dataset root (what `tabletop generate --out DIR` made) with `--scene id3` (or `--scene 3`), or
+      `DIR/id3` as every command takes it (`scene_gen.dataset.scene_ref`);
     * a sidecar folder `DIR/sidecar/TO-<variant>/id<N>` (or its scene.json / scene.npz);
     * a TO-Scene .npz (`DIR/TO-<variant>/<split>/id<N>.npz` or any other): its cloud and boxes only,
       no meshes and no cameras.
@@ -58,6 +59,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from scene_gen.dataset.scene_ref import is_dataset_root, listing, normalise_scene_id, scene_ids_under
 from toolkit.errors import ConfigError, ContractError, FormatError, OutputError
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -68,7 +70,6 @@ if TYPE_CHECKING:  # pragma: no cover
 SIDECAR_FORMAT = "tabletop.scene_sidecar"
 #: Largest allowed difference between a re-rendered camera pose and the recorded one (matrix entries).
 POSE_TOLERANCE = 1e-6
-_SCENE_ID = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.-]*")
 
 
 @dataclass(frozen=True)
@@ -111,34 +112,8 @@ class ViewSummary:
 # ----------------------------------------------------------------------------------------- input
 
 
-def normalise_scene_id(text: str) -> str:
-    """`3` -> `id3`; any other plain name as given; ConfigError for names with path separators etc."""
-    text = text.strip()
-    if text.isdigit():
-        return f"id{int(text)}"
-    if not _SCENE_ID.fullmatch(text):
-        raise ConfigError(f"--scene {text!r}: expected a scene id like id3 (or 3)")
-    return text
-
-
 def _is_sidecar(folder: Path) -> bool:
     return (folder / "scene.json").is_file()
-
-
-def _scene_ids_under(root: Path) -> list[str]:
-    ids = {p.name for p in root.glob("sidecar/TO-*/*") if _is_sidecar(p)}
-    ids |= {p.stem for p in root.glob("TO-*/*/*.npz")}
-
-    def key(name: str) -> tuple[int, str]:
-        return (int(name[2:]), name) if re.fullmatch(r"id\d+", name) else (1 << 62, name)
-
-    return sorted(ids, key=key)
-
-
-def _listing(ids: list[str], limit: int = 12) -> str:
-    if not ids:
-        return "none"
-    return ", ".join(ids[:limit]) + (f", ... ({len(ids)} in all)" if len(ids) > limit else "")
 
 
 def _sidecar_source(folder: Path, notes: tuple[str, ...] = ()) -> ViewSource:
@@ -148,6 +123,8 @@ def _sidecar_source(folder: Path, notes: tuple[str, ...] = ()) -> ViewSource:
 def locate_source(path: str | os.PathLike[str], scene: str | None = None) -> ViewSource:
     """Resolve PATH (+ --scene) to a ViewSource; FormatError / ConfigError naming what is missing."""
     path = Path(path)
+    if not path.exists() and scene is None and is_dataset_root(path.parent):  # DIR/idN, as every command takes
+        return locate_source(path.parent, path.name)
     if not path.exists():
         raise FormatError(f"{path}: no such file or folder")
     if path.is_file():
@@ -167,13 +144,13 @@ def locate_source(path: str | os.PathLike[str], scene: str | None = None) -> Vie
             raise ConfigError(f"--scene {scene} does not match the sidecar folder {path}")
         return _sidecar_source(path)
     if scene is None:
-        ids = _scene_ids_under(path)
+        ids = scene_ids_under(path)
         if not ids:
             raise FormatError(
                 f"{path}: not a dataset (no sidecar/TO-*/<scene>/scene.json and no TO-*/<split>/*.npz) and not "
                 "a sidecar folder (no scene.json)"
             )
-        raise ConfigError(f"{path} is a dataset folder: pass --scene ID (scenes: {_listing(ids)})")
+        raise ConfigError(f"{path} is a dataset folder: pass --scene ID (scenes: {listing(ids)})")
     scene_id = normalise_scene_id(scene)
     sidecars = sorted(p.parent for p in path.glob(f"sidecar/TO-*/{scene_id}/scene.json"))
     if len(sidecars) > 1:
@@ -188,7 +165,7 @@ def locate_source(path: str | os.PathLike[str], scene: str | None = None) -> Vie
     if len(clouds) > 1:
         raise ConfigError(f"{path}: several files hold scene {scene_id} ({', '.join(map(str, clouds))}); pass one")
     raise FormatError(f"{path}: no scene {scene_id} (no sidecar/TO-*/{scene_id}/scene.json, no TO-*/*/{scene_id}.npz); "
-                      f"scenes here: {_listing(_scene_ids_under(path))}")
+                      f"scenes here: {listing(scene_ids_under(path))}")
 
 
 def _read_record(folder: Path) -> dict[str, Any]:

@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 
 from toolkit.contracts import Scene, SceneElement, load
-from toolkit.errors import FormatError, OutputError
+from toolkit.errors import OutputError
 from toolkit.io import ensure_writable_dir
 from toolkit.taxonomy import class_name
 
@@ -71,19 +71,14 @@ def rigid_properties(element: SceneElement) -> RigidProperties:
 
 
 def read_scene(path: str | os.PathLike[str]) -> Scene:
-    """A Scene from a saved `.npz` or from a dataset sidecar folder holding `scene.npz`.
+    """A Scene from any scene reference (`scene_gen.dataset.scene_ref`): DIR/idN, a sidecar folder, its
+    scene.npz, a saved Scene .npz, or a generated dataset's TO-Scene cloud that has a sidecar.
 
     FormatError (naming the path) when it does not exist or does not hold a scene.
     """
-    path = Path(path)
-    if path.is_dir():
-        candidate = path / "scene.npz"
-        if not candidate.is_file():
-            raise FormatError(f"{path}: folder has no scene.npz (expected a saved Scene or a dataset sidecar folder)")
-        path = candidate
-    if not path.is_file():
-        raise FormatError(f"{path}: no such scene file")
-    return load(Scene, path)
+    from scene_gen.dataset.scene_ref import resolve_scene_ref
+
+    return load(Scene, resolve_scene_ref(path).require_scene("export"))
 
 
 def check_output_file(path: str | os.PathLike[str]) -> Path:

@@ -47,40 +47,15 @@ class SceneFiles:
 
 
 def resolve_scene(ref: str | Path) -> SceneFiles:
-    """Find a scene's files from `DIR/idN` (DIR a dataset root), `.../sidecar/TO-x/idN` or a scene.npz.
+    """A scene's files from any scene reference (`scene_gen.dataset.scene_ref`: DIR/idN with DIR a dataset
+    root, a sidecar folder, a scene.npz, a TO-Scene cloud with a sidecar).
 
     FormatError naming the path when nothing (or more than one variant) matches.
     """
-    ref = Path(ref)
-    if ref.is_file():
-        if ref.suffix != ".npz":
-            raise FormatError(f"{ref}: expected a scene.npz (Scene contract) or a scene folder")
-        side = ref.parent
-        return SceneFiles(side.name, ref, _maybe(side / "scene.json"), _cloud_for_sidecar(side))
-    if (ref / "scene.npz").is_file():
-        return SceneFiles(ref.name, ref / "scene.npz", _maybe(ref / "scene.json"), _cloud_for_sidecar(ref))
-    root, scene_id = ref.parent, ref.name
-    matches = sorted(root.glob(f"sidecar/TO-*/{scene_id}/scene.npz"))
-    if not matches:
-        raise FormatError(f"{ref}: no scene {scene_id!r} under {root} (expected {root}/sidecar/TO-<variant>/{scene_id}/scene.npz)")
-    if len(matches) > 1:
-        raise FormatError(f"{ref}: scene {scene_id!r} exists in several variants ({', '.join(str(m.parent) for m in matches)}); "
-                          "pass the sidecar folder instead")
-    side = matches[0].parent
-    return SceneFiles(scene_id, matches[0], _maybe(side / "scene.json"), _cloud_for_sidecar(side))
+    from scene_gen.dataset.scene_ref import resolve_scene_ref
 
-
-def _maybe(p: Path) -> Path | None:
-    return p if p.is_file() else None
-
-
-def _cloud_for_sidecar(side: Path) -> Path | None:
-    """DIR/sidecar/TO-x/idN -> DIR/TO-x/<split>/idN.npz (any split)."""
-    if side.parent.parent.name != "sidecar":
-        return None
-    root, variant = side.parent.parent.parent, side.parent.name
-    found = sorted(root.glob(f"{variant}/*/{side.name}.npz"))
-    return found[0] if found else None
+    found = resolve_scene_ref(ref)
+    return SceneFiles(found.scene_id, found.require_scene("grasping"), found.scene_json, found.cloud)
 
 
 def collision_mode(files: SceneFiles) -> str:
