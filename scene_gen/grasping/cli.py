@@ -297,6 +297,16 @@ def _run_validate(args: argparse.Namespace) -> int:
         meta.update({"scene": files.scene_id, "convex_fallback": list(sw.convex_fallback)})
     report = validate(job, args.workers)
     record = results_record([report], meta)
+    objects = None
+    if args.scene:
+        from scene_gen.grasping.evaluate import scene_object_outcomes
+        from scene_gen.grasping.scene_model import load_cloud
+
+        visible = set(np.unique(load_cloud(files.cloud).instance).tolist()) if files.cloud is not None else None
+        objects = scene_object_outcomes(sw, report, visible)
+        record["objects"] = objects
+        record["summary"]["objects"] = len(objects)
+        record["summary"]["objects_lifted"] = sum(o["lifted"] for o in objects)
     if args.save:
         from scene_gen.grasping.evaluate import scene_cloud
         from toolkit.vis.rerun_log import GRASP_FAILURE, GRASP_SUCCESS
@@ -311,6 +321,10 @@ def _run_validate(args: argparse.Namespace) -> int:
         write_results_csv(out[1], [report])
         print(f"wrote {out[0]} and {out[1].name}", file=sys.stderr)
     _print_report(record, time.perf_counter() - t0, len(job.tasks), args.workers)
+    if objects is not None:
+        from scene_gen.grasping.evaluate import object_headline
+
+        print(f"{files.scene_id}: {object_headline(objects)} (an object without a grasp counts as not lifted)")
     return 0
 
 

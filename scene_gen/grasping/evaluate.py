@@ -11,7 +11,7 @@ Graspable classes: the issue's groups mapped to TO-Scene class names (`GRASPABLE
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -62,6 +62,7 @@ class PlannedScene:
     cloud: Cloud
     plans: dict[int, ObjectPlan]
     ground_truth: bool
+    instance_classes: dict[int, str] = field(default_factory=dict)
 
 
 def scene_cloud(files: SceneFiles, instances: str | Path | None = None) -> Cloud:
@@ -83,7 +84,79 @@ def plan_scene_files(files: SceneFiles, geometry: GripperGeometry, settings: Pla
     cloud = scene_cloud(files, instances)
     plans = plan_scene(cloud.xyz, cloud.instance, geometry, settings, support_height=world.scene.table_top_height,
                        instances=tuple(only) if only else None)
-    return PlannedScene(files, world, cloud, plans, ground_truth=instances is None)
+    classes: dict[int, str] = {}
+    if instances is not None and files.cloud is not None:
+        gt = load_cloud(files.cloud)
+        if len(gt.instance) == len(cloud.instance):
+            classes = predicted_instance_classes(gt.instance, cloud.instance, world)
+    elif instances is not None:  # no ground truth beside the scene: the file's own per-point classes, if any
+        classes = instance_classes_of_file(instances, cloud.instance)
+    return PlannedScene(files, world, cloud, plans, ground_truth=instances is None, instance_classes=classes)
+
+
+def predicted_instance_classes(gt: np.ndarray, pred: np.ndarray, world: SceneWorld) -> dict[int, str]:
+    """Class name of each predicted instance: the class of the ground-truth object most of its points
+    belong to ("background" when most are not an object). gt, pred: (N,) instance ids of the same points."""
+    gt, pred = np.asarray(gt, np.int64), np.asarray(pred, np.int64)
+    names = {o.instance_id: o.label for o in world.world.objects}
+    out: dict[int, str] = {}
+    for q in np.unique(pred[pred > 0]).tolist():
+        ids, counts = np.unique(gt[pred == q], return_counts=True)
+        g = int(ids[np.argmax(counts)])  # ties: the smaller id (np.unique sorts)
+        out[q] = names.get(g, "background") if g > 0 else "background"
+    return out
+
+
+def instance_classes_of_file(path: str | Path, instance: np.ndarray) -> dict[int, str]:
+    """Class name of each instance from the per-point classes stored beside the instance labels
+    (`semantic_label` of a TO-Scene file, `semantic` of a `tabletop segment` prediction): the majority
+    class of its points. {} when the file has none."""
+    from toolkit.taxonomy import class_name
+
+    with np.load(path, allow_pickle=False) as z:
+        key = next((k for k in ("semantic_label", "semantic") if k in z.files), None)
+        sem = np.asarray(z[key]).astype(np.int64) if key else None
+    if sem is None or sem.shape != instance.shape:
+        return {}
+    out = {}
+    for q in np.unique(instance[instance > 0]).tolist():
+        ids, counts = np.unique(sem[instance == q], return_counts=True)
+        out[q] = class_name(int(ids[np.argmax(counts)]))
+    return out
+
+
+def scene_object_outcomes(world: SceneWorld, report: ValidationReport | None,
+                          visible: Sequence[int] | None = None) -> list[dict]:
+    """One row per object of the scene (those in `visible` when given: the instance ids its cloud shows):
+    instance, class, trials (how many targeted it), lifted (any of them succeeded) and reason: "success",
+    the most frequent failure, or "no_grasp" when no trial targeted it. Trials whose target was inferred
+    count for the object they found."""
+    by_name: dict[str, list[str]] = {}
+    if report is not None:
+        for r in report.results:
+            by_name.setdefault(r.target, []).append(r.reason)
+    rows = []
+    for o in world.world.objects:
+        if visible is not None and o.instance_id not in visible:
+            continue
+        reasons = by_name.get(o.name, [])
+        if "success" in reasons:
+            reason = "success"
+        elif reasons:
+            reason = max(sorted(set(reasons)), key=reasons.count)
+        else:
+            reason = "no_grasp"
+        rows.append({"instance": o.instance_id, "class": o.label, "group": group_of(o.label), "trials": len(reasons),
+                     "lifted": reason == "success", "reason": reason})
+    return rows
+
+
+def object_headline(rows: Sequence[dict]) -> str:
+    """'lifted 2 of 5 objects (40.0 %); 3 got no grasp' for `scene_object_outcomes` rows."""
+    n, ok = len(rows), sum(r["lifted"] for r in rows)
+    none = sum(r["reason"] == "no_grasp" for r in rows)
+    text = f"lifted {ok} of {n} objects ({100 * ok / max(n, 1):.1f} %)"
+    return text + (f"; {none} got no grasp" if none else "")
 
 
 def tasks_from_plans(planned: PlannedScene, top: int = 1) -> list[GraspTask]:
@@ -92,7 +165,7 @@ def tasks_from_plans(planned: PlannedScene, top: int = 1) -> list[GraspTask]:
     w = planned.world.world
     for iid, plan in sorted(planned.plans.items()):
         target = None
-        cls = ""
+        cls = planned.instance_classes.get(iid, "")
         if planned.ground_truth:
             try:
                 target = w.index_of(iid)
@@ -314,4 +387,5 @@ def dataset_scene_refs(root: str | Path, limit: int | None = None) -> list[Path]
 
 
 __all__ = ["GRASPABLE_CLASSES", "GRASPABLE_GROUPS", "DatasetEvaluation", "PlannedScene", "dataset_scene_refs",
-           "evaluate_scene", "evaluate_scenes", "group_of", "plan_scene_files", "summarize", "tasks_from_plans"]
+           "evaluate_scene", "evaluate_scenes", "group_of", "object_headline", "plan_scene_files", "predicted_instance_classes",
+           "scene_object_outcomes", "summarize", "tasks_from_plans"]

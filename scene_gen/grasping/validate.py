@@ -88,7 +88,8 @@ class Summary:
     groups: dict
 
     def as_dict(self) -> dict:
-        return {"total": self.total, "reasons": dict(self.reasons), "success_rate": round(self.success_rate, 6),
+        rate = round(self.success_rate, 6) if math.isfinite(self.success_rate) else None  # None: no trials
+        return {"total": self.total, "reasons": dict(self.reasons), "success_rate": rate,
                 "groups": {k: dict(v) for k, v in self.groups.items()}}
 
     def table(self, group_title: str = "group") -> str:

@@ -135,3 +135,43 @@ def test_bad_grasp_files_are_refused(tmp_path, capsys):
     (tmp_path / "p.json").write_text(json.dumps({"format": "something else"}))
     code, _, err = _run(capsys, "validate", "--mesh", tmp_path / "b.stl", "--grasps", tmp_path / "p.json")
     assert code == 2 and "not a grasp plan" in err
+
+
+def test_a_scene_summary_counts_objects_without_a_grasp_as_not_lifted(grasp_dataset, tmp_path, capsys):
+    """`validate --scene`: one row per visible object; the headline is lifted objects over all objects,
+    so an object that got no grasp (a narrow gripper cannot plan for the wide ones) lowers it."""
+    from scene_gen.grasping.scene_model import load_cloud, resolve_scene
+
+    out = tmp_path / "r.json"
+    code, text, err = _run(capsys, "validate", "--scene", grasp_dataset / "id0", "--out", out, "--workers", "1",
+                           "--gripper-opt", "max_opening=0.045")
+    assert code == 0, err
+    res = json.loads(out.read_text())
+    visible = set(np.unique(load_cloud(resolve_scene(grasp_dataset / "id0").cloud).instance).tolist()) - {0, -1}
+    assert {o["instance"] for o in res["objects"]} <= visible and len(res["objects"]) >= 2
+    succeeded = {t["target"] for t in res["trials"] if t["reason"] == "success"}
+    targeted = {t["target"] for t in res["trials"]}
+    for o in res["objects"]:  # agrees with the trials, recounted here
+        assert o["lifted"] == (f"obj{o['instance']}" in succeeded)
+        assert (o["reason"] == "no_grasp") == (f"obj{o['instance']}" not in targeted)
+    lifted, n = sum(o["lifted"] for o in res["objects"]), len(res["objects"])
+    assert any(o["reason"] == "no_grasp" for o in res["objects"]), "the narrow gripper should leave an object ungrasped"
+    assert res["summary"]["objects_lifted"] == lifted and res["summary"]["objects"] == n
+    assert f"lifted {lifted} of {n} objects" in text
+
+
+def test_predicted_instances_get_class_names(grasp_dataset, tmp_path, capsys):
+    """With --instances the trials' class column names the class of the object each segment covers."""
+    from scene_gen.grasping.scene_model import load_cloud, load_scene_world, resolve_scene
+
+    files = resolve_scene(grasp_dataset / "id1")
+    gt = load_cloud(files.cloud).instance
+    pred = np.where(gt > 0, gt + 100, 0)  # the truth under other ids, as a segmenter would number them
+    np.savez(tmp_path / "pred.npz", instance=pred.astype(np.int32))
+    out = tmp_path / "r.json"
+    code, _, _ = _run(capsys, "validate", "--scene", files.scene.parent, "--instances", tmp_path / "pred.npz",
+                      "--out", out, "--workers", "1")
+    assert code == 0
+    labels = {o.instance_id: o.label for o in load_scene_world(files).world.objects}
+    trials = json.loads(out.read_text())["trials"]
+    assert trials and all(t["class"] == labels[t["instance"] - 100] for t in trials)
