@@ -52,16 +52,10 @@ from scene_gen.dataset.config import GenerateConfig
 from scene_gen.dataset.run_lock import run_lock
 from scene_gen.dataset.settings_diff import RUN_KEYS, describe_diff, settings_diff
 from scene_gen.export.glb import export_glb
-from scene_gen.fusion.crop import crop_to_table
-from scene_gen.fusion.density import resample_density
-from scene_gen.fusion.labelling import label_exact, label_from_masks
-from scene_gen.fusion.prethin import thin_far_background
-from scene_gen.fusion.quality import cloud_quality
-from scene_gen.fusion.tsdf import TsdfFuser, TsdfSettings
+from scene_gen.pipeline import label_points, scan_and_fuse, tsdf_settings_of  # noqa: F401 - re-exported
 from scene_gen.scenes.build import SceneFailed, build_scene
 from scene_gen.sensor.noise import describe as describe_noise
-from scene_gen.sensor.renderer import make_renderer
-from scene_gen.sensor.scan import scan_scene, sensor_of
+from scene_gen.sensor.scan import sensor_of
 from toolkit import __version__
 from toolkit.config import config_to_dict
 from toolkit.contracts import Camera, LabelledCloud, Scene, save
@@ -126,73 +120,15 @@ class SceneResult:
     quality: dict[str, Any] | None = None  # CloudQuality.as_dict() when output.quality_report is on
 
 
-def tsdf_settings_of(cfg: GenerateConfig) -> TsdfSettings:
-    f = cfg.fusion
-    return TsdfSettings(voxel_size=f.voxel_size, trunc_voxels=f.trunc_voxels, depth_max=f.depth_max,
-                        min_views=f.min_views, device=f.device, depth_filter=f.depth_filter,
-                        filter_kernel=f.filter_kernel, filter_sigma=f.filter_sigma,
-                        filter_spatial_sigma=f.filter_spatial_sigma)
-
-
-def label_points(scene: Scene, points, views, cfg: GenerateConfig, geometry) -> LabelledCloud:
-    """Labels of the fused points by the configured method (views: the measured views, for mask votes)."""
-    if cfg.labels.method == "realistic":
-        return label_from_masks(points, views, cfg.labels.vote_tolerance, cfg.labels.vote_tolerance_z2)
-    return label_exact(scene, points, cfg.labels.max_distance, geometry=geometry)
-
-
 def make_scene(job: SceneJob, cfg: GenerateConfig) -> SceneResult:
-    """Run every stage for one scene in memory (nothing is written)."""
+    """Run every stage for one scene in memory (nothing is written): build (compose + settle), then
+    `scene_gen.pipeline.scan_and_fuse` (scan, fuse, label, crop, resample)."""
     built = build_scene(job.scene_id, job.seed, cfg)
-    scene = built.scene
-    seconds: dict[str, float] = dict(built.seconds)
-
-    renderer = make_renderer(cfg.sensor.renderer, scene)
-    fuser = TsdfFuser(tsdf_settings_of(cfg))
-    render_s = noise_s = fuse_s = 0.0
-    cameras, tracked = [], []
-    keep_views = cfg.labels.method == "realistic" or cfg.output.quality_report
-    measured, clean = [], []
-    views_with_depth = 0
-    for view in scan_scene(scene, cfg.sensor, job.seed, renderer):
-        views_with_depth += bool(np.any(view.measured.depth > 0))
-        render_s += view.render_seconds
-        noise_s += view.noise_seconds
-        cameras.append(view.clean.camera)
-        tracked.append(view.measured.camera)
-        if keep_views:
-            measured.append(view.measured)
-            clean.append(view.clean)
-        tb = time.perf_counter()
-        fuser.integrate(view.measured)
-        fuse_s += time.perf_counter() - tb
-    t2 = time.perf_counter()
-    points = fuser.extract()
-    fuse_s += time.perf_counter() - t2
-    seconds["render"], seconds["noise"], seconds["fuse"] = render_s, noise_s, fuse_s
-    if len(points.xyz) < cfg.fusion.min_points:
-        raise SceneFailed(job.scene_id, [f"fusion gave {len(points.xyz)} points (< fusion.min_points = "
-                                         f"{cfg.fusion.min_points}); views with valid depth: "
-                                         f"{views_with_depth} of {len(cameras)}"])
-
-    t3 = time.perf_counter()
-    if cfg.labels.method == "exact" and not cfg.output.quality_report:
-        # identical output, fewer closest-surface queries (scene_gen.fusion.prethin)
-        points = thin_far_background(points, scene, cfg.labels.max_distance, cfg.density.background_voxel,
-                                     cfg.density.crop_margin)
-    cloud = label_points(scene, points, measured, cfg, renderer.geometry)
-    quality = None
-    if cfg.output.quality_report:
-        exact = cloud if cfg.labels.method == "exact" else label_exact(scene, points, cfg.labels.max_distance, renderer.geometry)
-        realistic = cloud if cfg.labels.method == "realistic" else label_from_masks(
-            points, measured, cfg.labels.vote_tolerance, cfg.labels.vote_tolerance_z2)
-        quality = cloud_quality(exact, renderer.geometry, clean, depth_max=cfg.fusion.depth_max,
-                                realistic=realistic, seed=job.seed).as_dict()
-    cloud = resample_density(crop_to_table(cloud, scene, cfg.density.crop_margin), cfg.density, job.seed)
-    seconds["label"] = time.perf_counter() - t3
-    return SceneResult(job=job, scene=scene, cameras=tuple(cameras), cloud=cloud, tracked_cameras=tuple(tracked),
-                       quality=quality, skipped=built.skipped, seconds=seconds,
-                       attempt=built.attempt, failures=built.failures,
+    scanned = scan_and_fuse(built.scene, cfg, job.seed)
+    seconds: dict[str, float] = {**built.seconds, **scanned.seconds}
+    return SceneResult(job=job, scene=built.scene, cameras=scanned.cameras, cloud=scanned.cloud,
+                       tracked_cameras=scanned.tracked_cameras, quality=scanned.quality, skipped=built.skipped,
+                       seconds=seconds, attempt=built.attempt, failures=built.failures,
                        removed=built.settle.removed if built.settle is not None else ())
 
 

@@ -86,8 +86,11 @@ def place_objects(
     settings: PlacementSettings = PlacementSettings(),
     shape: str = "rect",
     rest_poses: list[np.ndarray] | None = None,
+    obstacles: tuple[SceneElement, ...] = (),
 ) -> tuple[list[SceneElement], list[str]]:
     """Place `assets` in order; returns (placed elements with instance ids 1.., names of skipped assets).
+
+    `obstacles`: objects already standing on the top (put there by hand); new ones keep `min_gap` from them.
 
     `shape` is the top's outline: "rect" (top_size = (dx, dy)) or "round" (diameter top_size[0]);
     every footprint stays `edge_margin` inside it. `rest_poses` (one 4x4 per asset, default identity)
@@ -103,6 +106,10 @@ def place_objects(
     boxes: list[np.ndarray] = []  # (4,) xmin, ymin, xmax, ymax of each placed object
     objects: list = []  # fcl.CollisionObject of each placed object
     skipped: list[str] = []
+    for e in obstacles:
+        xy = (e.asset.vertices @ e.T_world_from_object[:3, :3].T + e.T_world_from_object[:3, 3])[:, :2]
+        boxes.append(np.concatenate([xy.min(axis=0), xy.max(axis=0)]))
+        objects.append(fcl.CollisionObject(_bvh(e.asset), _fcl_transform(e.T_world_from_object)))
     half = np.asarray(top_size) / 2.0 - settings.edge_margin
     radius = top_size[0] / 2.0 - settings.edge_margin
     for k, asset in enumerate(assets):
