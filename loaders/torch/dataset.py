@@ -24,7 +24,7 @@ import torch
 from torch.utils.data import Dataset
 
 from loaders.label_maps import LoaderLabelMap, get_label_map
-from loaders.pointcept import is_scene_folder, read_scene_folder
+from loaders.pointcept import is_scene_folder, read_scene_folder, toscene_labels
 from loaders.toscene import TosceneDataset, read_scene, read_split_list
 from toolkit.conventions import IGNORE_LABEL
 from toolkit.errors import FormatError
@@ -35,11 +35,11 @@ def load_sample(path: str | os.PathLike[str], mmap: bool = True) -> dict:
     """Raw numpy sample of one scene: coord float32, color float32 0-255, segment_raw/instance int64."""
     path = Path(path)
     if is_scene_folder(path):
-        stored, _ = read_scene_folder(path, mmap=mmap)
+        stored, meta = read_scene_folder(path, mmap=mmap)
         sample = {"coord": np.array(stored["coord"], np.float32), "color": np.array(stored["color"], np.float32)}
-        if "segment" in stored:
-            sample["segment_raw"] = np.array(stored["segment"], np.int64)
-            sample["instance"] = np.array(stored.get("instance", np.zeros(len(sample["coord"]))), np.int64)
+        sem, inst = toscene_labels(stored, meta, path)  # raw ids whatever label map segment.npy uses
+        if sem is not None:
+            sample["segment_raw"], sample["instance"] = sem, inst
         if "normal" in stored:
             sample["normal"] = np.array(stored["normal"], np.float32)
         return sample
