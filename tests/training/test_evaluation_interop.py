@@ -231,3 +231,35 @@ def test_overlapping_masks_agree_with_the_reference_on_random_cases():
     ref = scannet_reference([(sem, inst, masks, cls, sc)], (CUP, BOOK))
     for c in (CUP, BOOK):
         assert ours.per_class[c]["ap"] == pytest.approx(ref[c], abs=1e-12)
+
+
+@pytest.mark.parametrize("label_map", ["toscene52", "toscene53", "raw"])
+def test_evaluate_reads_a_convert_to_pointcept_dataset_as_its_source(tmp_path, capsys, label_map):
+    """`tabletop convert --to pointcept` of a TO-Scene layout, under every label map, scores exactly as the
+    TO-Scene files it came from (the labels are read back as raw ids)."""
+    from conftest import scene_arrays
+
+    root = tmp_path / "root"
+    pred = tmp_path / "pred"
+    pred.mkdir()
+    rng = np.random.default_rng(0)
+    for s in range(2):
+        arrays = scene_arrays(s, points=1200)
+        put(root / "TO-crowd" / "val" / f"id{s}.npz", arrays)
+        sem = arrays["semantic_label"].astype(np.int64)
+        inst = arrays["instance_label"].astype(np.int64)
+        wrong = rng.random(len(sem)) < 0.1  # some points predicted as the table
+        write_prediction(pred / f"id{s}.npz", np.where(wrong, TABLE, sem), inst, [0.9, 0.7, 0.5],
+                         [int(np.bincount(sem[inst == k]).argmax()) for k in (1, 2, 3)])
+    dst = tmp_path / f"pc_{label_map}"
+    assert tabletop(["convert", str(root), str(dst), "--to", "pointcept", "--label-map", label_map, "--quiet"]) == 0
+    assert sorted(p.parent.name for p in dst.rglob("coord.npy")) == ["id0", "id1"]
+    capsys.readouterr()
+    docs = []
+    for gt in (root, dst):
+        code, out, err = run(capsys, "--pred", pred, "--gt", gt, "--out", tmp_path / f"r_{gt.name}")
+        assert code == 0, err
+        docs.append(json.loads((tmp_path / f"r_{gt.name}" / "evaluation.json").read_text()))
+    assert docs[0]["semantic"]["52"]["miou"] is not None and docs[0]["instance"]["ap50"] is not None
+    for key in ("semantic", "instance", "scenes", "unpaired"):
+        assert docs[1][key] == docs[0][key], key
