@@ -250,6 +250,12 @@ def _run_validate(args: argparse.Namespace) -> int:
         raise ConfigError("give exactly one of --mesh, --scene or --dataset")
     if args.save and not args.scene:
         raise ConfigError("--save draws the grasps in their scene: it needs --scene")
+    if args.png:
+        from scene_gen.dataset.view_png import check_png_path
+
+        if not args.scene:
+            raise ConfigError("--png draws the grasps in their scene: it needs --scene")
+        check_png_path(Path(args.png))
     out = _out_paths(args.out) if args.out else None
     gripper, geometry = _gripper(args)
     trial = _trial(args)
@@ -316,6 +322,8 @@ def _run_validate(args: argparse.Namespace) -> int:
                    GRASP_SUCCESS if r.reason == "success" else GRASP_FAILURE)
                   for t, r in zip(report.tasks, report.results, strict=True)]
         save_grasp_recording(args.save, cloud, grasps, geometry, _instance_names(sw))
+    if args.png:
+        _grasp_png(args.png, files, args.instances, report, geometry)
     if out:
         write_json_atomic(out[0], record)
         write_results_csv(out[1], [report])
@@ -326,6 +334,27 @@ def _run_validate(args: argparse.Namespace) -> int:
 
         print(f"{files.scene_id}: {object_headline(objects)} (an object without a grasp counts as not lifted)")
     return 0
+
+
+def _grasp_png(path: str, files, instances, report, geometry) -> None:
+    """The scene's cloud (RGB) with every validated grasp drawn in its outcome's colour, as a PNG."""
+    import numpy as np
+
+    from scene_gen.grasping.evaluate import scene_cloud
+    from toolkit.vis.pictures import grasp_picture
+    from toolkit.vis.sheet import write_png
+
+    cloud = scene_cloud(files, instances)
+    rgb = None
+    if files.cloud is not None:
+        with np.load(files.cloud, allow_pickle=False) as z:
+            rgb = z["color"] if len(z["color"]) == len(cloud.xyz) else None
+    poses = np.stack([t.pose for t in report.tasks]) if report.tasks else np.zeros((0, 4, 4))
+    outcomes = ["success" if r.reason == "success" else "failure" for r in report.results]
+    write_png(path, grasp_picture(cloud.xyz, rgb, poses, geometry.boxes, outcomes, instance=cloud.instance,
+                                  title=f"scene {files.scene_id}: {outcomes.count('success')} of {len(outcomes)} "
+                                        "grasps lifted"))
+    print(f"wrote {path}", file=sys.stderr)
 
 
 def _config(obj) -> dict:
@@ -424,6 +453,8 @@ def register_grasp(sub: argparse._SubParsersAction) -> None:
     va.add_argument("--out", default=None, help="output .json (a .csv is written beside it)")
     va.add_argument("--save", default=None, metavar="FILE.rrd",
                     help="--scene: also write a rerun recording of the cloud and the grasps, coloured by outcome")
+    va.add_argument("--png", default=None, metavar="FILE.png",
+                    help="--scene: also draw the grasps on the cloud, coloured by outcome, as a PNG (no display needed)")
     va.add_argument("--workers", type=int, default=1, help="worker processes (default 1); results do not depend on it")
     va.add_argument("--trial", nargs="*", default=[], metavar="KEY=VALUE", help="trial settings (TrialSettings)")
     va.add_argument("--shake", action="store_true", help="shake the lifted object")

@@ -175,3 +175,23 @@ def test_predicted_instances_get_class_names(grasp_dataset, tmp_path, capsys):
     labels = {o.instance_id: o.label for o in load_scene_world(files).world.objects}
     trials = json.loads(out.read_text())["trials"]
     assert trials and all(t["class"] == labels[t["instance"] - 100] for t in trials)
+
+
+def test_validate_draws_the_grasps_as_a_png(grasp_dataset, tmp_path, capsys):
+    """`validate --scene --png`: a picture with the outcome colours of the trials that ran (and a refused
+    path writes nothing)."""
+    from PIL import Image
+
+    from toolkit.vis.pictures import OUTCOME_COLORS
+
+    png, out = tmp_path / "g.png", tmp_path / "r.json"
+    code, _, err = _run(capsys, "validate", "--scene", grasp_dataset / "id0", "--out", out, "--png", png,
+                        "--workers", "1")
+    assert code == 0, err
+    pixels = np.asarray(Image.open(png).convert("RGB")).reshape(-1, 3)
+    reasons = [t["reason"] for t in json.loads(out.read_text())["trials"]]
+    for outcome, present in (("success", "success" in reasons), ("failure", any(r != "success" for r in reasons))):
+        seen = np.all(pixels == np.asarray(OUTCOME_COLORS[outcome], np.uint8), axis=1).sum()
+        assert (seen > 20) == present, (outcome, seen, reasons)
+    code, _, err = _run(capsys, "validate", "--scene", grasp_dataset / "id0", "--png", tmp_path / "g.jpg")
+    assert code == 2 and "expected a .png" in err and not (tmp_path / "g.jpg").exists()
