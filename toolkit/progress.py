@@ -177,7 +177,18 @@ def progress(iterable: Iterable | None = None, *, total: int | None = None, desc
         return LineProgress(iterable, total=total, desc=desc, unit=unit, initial=initial, every_s=every_s)
     from tqdm import tqdm
 
-    return tqdm(iterable, total=total, desc=desc, unit=unit, initial=initial, file=sys.stderr, dynamic_ncols=True)
+    # a terminal that reports 0 columns (a pty nobody sized: `script`, some CI runners) would get an empty bar
+    sized = _columns(sys.stderr) > 0
+    return tqdm(iterable, total=total, desc=desc, unit=unit, initial=initial, file=sys.stderr,
+                dynamic_ncols=sized, ncols=None if sized else 100, nrows=None if sized else 20)
+
+
+def _columns(stream: IO[str]) -> int:
+    """The terminal width of `stream` (0 when it is unknown)."""
+    try:
+        return os.get_terminal_size(stream.fileno()).columns
+    except (AttributeError, OSError, ValueError):
+        return 0
 
 
 def add_progress_flags(parser: argparse.ArgumentParser) -> None:
@@ -193,6 +204,7 @@ def progress_mode(args: argparse.Namespace) -> str:
     """The progress mode the flags of `add_progress_flags` ask for."""
     if getattr(args, "quiet", False) or getattr(args, "no_progress", False):
         return "off"
+    default_every_s()  # a bad $TABLETOP_PROGRESS_EVERY stops the command before it does anything
     return getattr(args, "progress", "auto")
 
 
