@@ -7,8 +7,8 @@ of `--depth-filter`, `scene_gen.fusion.depth_filter`), level (`--level`, on by d
 
 The output is a TO-Scene test-split file, written atomically: `xyz` float32 (N, 3) metres, `color` uint8
 (N, 3), plus `normal` float32 (N, 3) unit normals and `T_world_from_trajectory` float64 (4, 4), the
-levelling applied (p_out = T @ p_trajectory; the identity with `--no-level`). `--ply` writes the
-per-point arrays as PLY (the transform is in the summary and the .npz only). The summary names the
+levelling applied (p_out = T @ p_trajectory; the identity with `--no-level`); the TO-Scene reader knows
+both keys. `--ply` writes the same arrays as PLY (the transform in its toscene comment). The summary names the
 intrinsics (file, or "built-in default <name>"), the depth scale, the trajectory, the filter and the
 levelling. A folder whose frames have no valid depth, a fusion with no surface points, or `--level`
 without a support plane is an error (exit 2) and nothing is written.
@@ -121,9 +121,9 @@ def run_fuse(args: argparse.Namespace) -> int:
     else:
         color = pts.color
     T = level.T_world_from_trajectory if level is not None else np.eye(4)
-    arrays = {"xyz": xyz, "color": color, "normal": normal}
+    arrays = {"xyz": xyz, "color": color, "normal": normal, TRANSFORM_KEY: np.asarray(T, np.float64)}
     out.parent.mkdir(parents=True, exist_ok=True)
-    write_npz_atomic(out, {**arrays, TRANSFORM_KEY: np.asarray(T, np.float64)})
+    write_npz_atomic(out, arrays)
     written = [out]
     if ply is not None:
         ply.parent.mkdir(parents=True, exist_ok=True)

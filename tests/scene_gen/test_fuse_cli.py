@@ -95,14 +95,14 @@ def test_tabletop_layout_fuses_byte_identically_to_in_memory(scanned, reference,
     assert arrays[TRANSFORM_KEY].dtype == np.float64 and np.array_equal(arrays[TRANSFORM_KEY], np.eye(4))  # --no-level
     assert "fused 4 frame(s)" in out and "0 skipped with no valid depth" in out and f"{len(reference.xyz)} points" in out
     assert "level: off (--no-level)" in out
-    # a TO-Scene test-split file (normal and the transform: extra keys) and a PLY of the same points
+    # a TO-Scene test-split file whose every key the reader knows (no extra-key warning), and a PLY of the same
     with warnings.catch_warnings():
-        warnings.simplefilter("ignore", ExtraKeyWarning)  # whether the reader knows fuse's keys is the reader's test
+        warnings.simplefilter("error", ExtraKeyWarning)
         scene = read_scene(tmp_path / "out.npz")
     assert not scene.has_labels and np.array_equal(scene.xyz, reference.xyz)
     assert np.array_equal(scene.extras["normal"], reference.normal)
     ply, _ = read_scene_ply(tmp_path / "out.ply")
-    for k in ARRAYS:
+    for k in (*ARRAYS, TRANSFORM_KEY):
         assert np.array_equal(ply[k], arrays[k]), k
 
 
@@ -144,7 +144,7 @@ def test_one_view_gives_a_valid_smaller_cloud(scanned, reference, tmp_path, caps
     _assert_same_cloud(arrays, single, exact=True)
     assert 10000 < len(arrays["xyz"]) < len(reference.xyz)
     with warnings.catch_warnings():
-        warnings.simplefilter("ignore", ExtraKeyWarning)
+        warnings.simplefilter("error", ExtraKeyWarning)
         assert read_scene(tmp_path / "one.npz").num_points == len(single.xyz)
     # --max-frames 1 on the four-frame folder is the same cloud
     write_frames(measured, tmp_path / "four")

@@ -10,6 +10,7 @@ ground truth (the scene's own floor) and a plain least-squares fit, not the leve
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import replace
 from pathlib import Path
 
@@ -18,6 +19,7 @@ import pytest
 from PIL import Image
 from scipy.spatial.transform import Rotation
 
+from loaders.toscene.reader import ExtraKeyWarning, read_scene
 from scene_gen.dataset.config import resolve_generate_config
 from scene_gen.fusion.cli import TRANSFORM_KEY
 from scene_gen.scenes.compose import compose_scene
@@ -120,6 +122,9 @@ def test_redwood_folder_fuses_levelled_floor_at_z0(real_folder, tmp_path, capsys
     arrays = _load(out)
     assert list(arrays) == ["xyz", "color", "normal", TRANSFORM_KEY] and arrays["xyz"].dtype == np.float32
     T_level = arrays[TRANSFORM_KEY]
+    with warnings.catch_warnings():  # the project's reader knows every key fuse writes
+        warnings.simplefilter("error", ExtraKeyWarning)
+        assert np.array_equal(read_scene(out).extras[TRANSFORM_KEY], T_level)
     # ground truth: which levelled points are floor (back to the scene's world frame through the truth)
     T_world = np.linalg.inv(T_traj_from_world) @ np.linalg.inv(T_level)
     xyz = arrays["xyz"].astype(np.float64)
