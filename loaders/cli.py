@@ -5,17 +5,22 @@ from __future__ import annotations
 import argparse
 import sys
 
-from loaders.convert import FORMATS, ConvertRefused, convert_dataset
-from loaders.names import show
-from loaders.pointcept import DEFAULT_LABEL_MAP, LABEL_MAP_CHOICES
 from loaders.settings import DEFAULT_LIMITS, ReadLimits
 from toolkit.cli.args import positive
 from toolkit.progress import add_progress_flags, progress_mode, say
 
 EXIT_REFUSED = 2
+# The parser needs only these names; numpy and the converters load when the command runs (fast --help).
+# tests/loaders/test_convert.py checks they equal loaders.convert.FORMATS and loaders.pointcept's.
+FORMATS = ("toscene", "pointcept", "ply")
+DEFAULT_LABEL_MAP = "toscene52"
+LABEL_MAP_CHOICES = ("toscene52", "toscene53", "toscene72", "toscene73", "raw")
 
 
 def run_convert(args: argparse.Namespace) -> int:
+    from loaders.convert import ConvertRefused, convert_dataset
+    from loaders.names import show
+
     limits = ReadLimits(
         max_points=args.max_points,
         max_total_bytes=int(args.max_gb * 1024**3),

@@ -192,3 +192,14 @@ def test_dataset_root_side_folders_are_not_scenes(tmp_path):
     result = convert_dataset(root, tmp_path / "pc", to="pointcept", progress=False)
     assert result.scenes == 1
     assert (tmp_path / "pc" / "TO-vanilla" / "train" / "id0").is_dir() and not (tmp_path / "pc" / "sidecar").exists()
+
+
+def test_cli_parser_constants_match_the_converter_and_load_no_numpy():
+    import loaders.cli as cli
+    from loaders import convert, pointcept
+
+    assert cli.FORMATS == convert.FORMATS and cli.DEFAULT_LABEL_MAP == pointcept.DEFAULT_LABEL_MAP
+    assert cli.LABEL_MAP_CHOICES == pointcept.LABEL_MAP_CHOICES
+    code = "import sys, loaders.cli; print('numpy' in sys.modules)"
+    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    assert res.stdout.strip() == "False", res.stderr
