@@ -14,11 +14,10 @@ import os
 
 
 def run_train(args: argparse.Namespace) -> int:
+    from toolkit.progress import progress_mode, say
     from training.config import load_train_config
     from training.distributed import shutdown
     from training.train import train
-
-    from toolkit.progress import progress_mode, say
 
     cfg = load_train_config(args.config, tuple(args.overrides))
     try:

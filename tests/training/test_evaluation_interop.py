@@ -7,6 +7,7 @@ import json
 
 import numpy as np
 import pytest
+from test_evaluation import BOOK, CUP, INST, SEM, TABLE, layout, scannet_reference, span
 
 from loaders.pointcept import write_scene_folder
 from toolkit.cli.main import main as tabletop
@@ -15,8 +16,6 @@ from toolkit.io import write_npz_atomic
 from training.evaluation import InstanceEvalConfig, read_prediction, write_prediction
 from training.evaluation.runner import evaluate_folder, gt_scene_files
 from training.inference.cli import scene_inputs
-
-from test_evaluation import BOOK, CUP, INST, SEM, TABLE, layout, scannet_reference, span
 
 
 def put(path, arrays):
