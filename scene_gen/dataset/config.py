@@ -166,6 +166,15 @@ class OutputConfig:
     # sidecar quality.json per scene (accuracy, completeness, realistic-vs-exact labels, points per instance);
     # it costs about a second per scene (a second labelling and surface sampling), so it is opt-in
     quality_report: bool = False
+    # per-view outputs (scene_gen.views, layouts in the README): any of frames, bop, coco, under DIR/views/
+    views: tuple[Literal["frames", "bop", "coco"], ...] = field(
+        default=(), metadata=check(lambda v: len(set(v)) == len(v), "a list of frames, bop, coco without repeats"))
+    # per-instance visibility in scene.json and per-point view counts (sidecar visibility.npz); on with any views
+    visibility: bool = False
+
+    @property
+    def wants_visibility(self) -> bool:
+        return self.visibility or bool(self.views)
 
 
 @dataclass(frozen=True)
