@@ -45,6 +45,7 @@ class ScannedScene:
     views: tuple[RenderedView, ...] = ()
     quality: dict[str, Any] | None = None
     seconds: dict[str, float] = field(default_factory=dict)
+    clean_views: tuple[RenderedView, ...] = ()  # the renderer's views at the true poses, when `keep_views`
 
 
 def tsdf_settings_of(cfg) -> TsdfSettings:
@@ -111,4 +112,5 @@ def scan_and_fuse(scene: Scene, cfg, seed: int, keep_views: bool = False) -> Sca
     cloud = resample_density(crop_to_table(cloud, scene, cfg.density.crop_margin), cfg.density, seed)
     seconds = {"render": render_s, "noise": noise_s, "fuse": fuse_s, "label": time.perf_counter() - t3}
     return ScannedScene(cloud=cloud, cameras=tuple(cameras), tracked_cameras=tuple(tracked),
-                        views=tuple(measured) if keep_views else (), quality=quality, seconds=seconds)
+                        views=tuple(measured) if keep_views else (), quality=quality, seconds=seconds,
+                        clean_views=tuple(clean) if keep_views else ())
