@@ -71,7 +71,7 @@ from toolkit.taxonomy import class_name
 
 #: Per-scene stages in run order. "coacd": CoACD decompositions computed (cache misses) while composing or
 #: settling, taken out of those two; 0 once the cache is warm (`tabletop assets warm` fills it ahead).
-STAGES = ("compose", "coacd", "settle", "render", "noise", "fuse", "label", "write")
+STAGES = ("compose", "coacd", "settle", "render", "noise", "fuse", "label", "views", "write")
 RUN_FILE = "run.json"
 SIDECAR_VERSION = 1
 
@@ -118,16 +118,25 @@ class SceneResult:
     removed: tuple[str, ...] = ()
     tracked_cameras: tuple[Camera, ...] = ()  # the poses fusion used (== cameras without pose error)
     quality: dict[str, Any] | None = None  # CloudQuality.as_dict() when output.quality_report is on
+    views: Any = None  # scene_gen.views.writer.SceneViews when output.views / output.visibility ask for it
 
 
 def make_scene(job: SceneJob, cfg: GenerateConfig) -> SceneResult:
     """Run every stage for one scene in memory (nothing is written): build (compose + settle), then
     `scene_gen.pipeline.scan_and_fuse` (scan, fuse, label, crop, resample)."""
     built = build_scene(job.scene_id, job.seed, cfg)
-    scanned = scan_and_fuse(built.scene, cfg, job.seed)
+    want_views = cfg.output.wants_visibility
+    scanned = scan_and_fuse(built.scene, cfg, job.seed, keep_views=want_views)
     seconds: dict[str, float] = {**built.seconds, **scanned.seconds}
+    views = None
+    if want_views:  # issue 18: per-view outputs and visibility (scene_gen.views)
+        from scene_gen.views.writer import scene_views
+
+        views = scene_views(built.scene, scanned.views, scanned.clean_views, scanned.cloud, cfg)
+        seconds["views"] = views.seconds
     return SceneResult(job=job, scene=built.scene, cameras=scanned.cameras, cloud=scanned.cloud,
-                       tracked_cameras=scanned.tracked_cameras, quality=scanned.quality, skipped=built.skipped,
+                       tracked_cameras=scanned.tracked_cameras, quality=scanned.quality, views=views,
+                       skipped=built.skipped,
                        seconds=seconds, attempt=built.attempt, failures=built.failures,
                        removed=built.settle.removed if built.settle is not None else ())
 
@@ -162,6 +171,7 @@ class DatasetPaths:
     def owned(self) -> list[Path]:
         """What a run owns under the root (removed by --overwrite)."""
         return [self.root / RUN_FILE, self.root / self.folder, self.root / "meta_data", self.root / "sidecar",
+                self.root / "views",
                 *(self.root / name for name in (MANIFEST, FAILURES, CARD_JSON, CARD_README, THUMBNAILS))]
 
 
@@ -245,6 +255,7 @@ def sidecar_record(result: SceneResult, cfg: GenerateConfig, run_seed: int, pres
 def write_scene(result: SceneResult, cfg: GenerateConfig, run_seed: int, preset: str, paths: DatasetPaths) -> float:
     """Write one scene's files (cloud first, sidecar marker last); returns the seconds it took."""
     t0 = time.perf_counter()
+    view_files: dict[str, str] = {}
     job = result.job
     cloud_path = paths.cloud(job)
     cloud_path.parent.mkdir(parents=True, exist_ok=True)
@@ -256,9 +267,17 @@ def write_scene(result: SceneResult, cfg: GenerateConfig, run_seed: int, preset:
         export_glb(result.scene, side / "gt_meshes.glb")
     if result.quality is not None:
         write_json_atomic(side / "quality.json", result.quality)
+    if result.views is not None:  # issue 18: visibility sidecar and view folders (scene_gen.views.writer)
+        from scene_gen.views.writer import write_scene_views
+
+        view_files = write_scene_views(result.views, result.scene, job.index, job.split, paths.root, paths.folder, side)
     seconds = {**result.seconds, "write": time.perf_counter() - t0}
     write_json_atomic(side / TIMING, {k: round(v, 4) for k, v in seconds.items()})  # run log, not data
-    write_json_atomic(paths.done_marker(job), sidecar_record(result, cfg, run_seed, preset, paths))
+    record = sidecar_record(result, cfg, run_seed, preset, paths)
+    if result.views is not None:
+        record["visibility"] = result.views.visibility
+        record["files"].update(view_files)
+    write_json_atomic(paths.done_marker(job), record)
     return time.perf_counter() - t0
 
 
@@ -284,6 +303,10 @@ def finalize(paths: DatasetPaths, jobs: list[SceneJob], cfg: GenerateConfig) -> 
     for split in ("train", "val", "test") if cfg.split.test_every > 0 else ("train", "val"):
         write_split_list(paths.split_list(split), by_split.get(split, []))
     write_class_means(paths.means(), sizes)
+    if cfg.output.views:  # issue 18: the per-split COCO files from the finished scenes' parts
+        from scene_gen.views.writer import finalize_views
+
+        finalize_views(paths.root, paths.folder, jobs, lambda j: paths.done_marker(j).exists(), cfg.output.views)
     return points
 
 

@@ -1,0 +1,6 @@
+"""Per-view outputs of generated scenes (issue 18): visibility, RGB-D frames with labels, COCO (and their writer).
+
+Modules: `amodal` (objects ray cast alone over their box), `visibility` (per object and view: pixel counts,
+visible fraction, occlusion class; views seeing each cloud point), `frames`, `coco`, `writer` (the layout
+under the dataset root, atomic per scene).
+"""

@@ -1,0 +1,134 @@
+"""Per-view outputs of a generated scene: what `write_scene` writes for `output.views` / `output.visibility`.
+
+Layout under the dataset root DIR (variant "vanilla"; split = the scene's TO-Scene split):
+
+    DIR/sidecar/TO-vanilla/id<N>/visibility.npz         views_seen (N,) uint8: views that saw each cloud point
+    DIR/views/TO-vanilla/frames/<split>/id<N>/          scene_gen.views.frames (frames.json, labels.json, PNGs)
+    DIR/views/TO-vanilla/coco/parts/<split>/id<N>.json  scene_gen.views.coco (this scene's images, annotations)
+    DIR/views/TO-vanilla/coco/images/<split>/id<N>/     colour images for coco when frames is not written
+    DIR/views/TO-vanilla/coco/<split>.json              merged at the end of every run (finished scenes only)
+
+Atomicity: a scene's view folder is written under `<name>.tmp-<pid>` and renamed into place; the scene is
+finished only when its sidecar scene.json (written after, listing every view file with the manifest's
+hashes) exists, so a killed run leaves nothing that a resume trusts; the unfinished scene is rewritten.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from scene_gen.views.coco import merge_coco, scene_coco
+from scene_gen.views.frames import write_scene_frames
+from scene_gen.views.visibility import (
+    ObjectInView,
+    instance_visibility,
+    objects_in_views,
+    views_seeing_points,
+)
+from toolkit.contracts import LabelledCloud, RenderedView, Scene
+from toolkit.io import pid_alive, temporary_owner, write_bytes_atomic, write_json_atomic, write_npz_atomic
+from scene_gen.fusion.rgbd_images import png_bytes
+
+VISIBILITY_FILE = "visibility.npz"
+
+
+@dataclass(frozen=True, eq=False)
+class SceneViews:
+    """What the per-view writers need of one scene, computed in memory before writing.
+
+    measured / clean: the views as the sensor reported them / as rendered at the true poses.
+    per_view: per view, per object (instance order) its ObjectInView. views_seen: (N,) uint8 per cloud point.
+    visibility: the per-instance records of scene.json. formats: the `output.views` entries.
+    """
+
+    measured: tuple[RenderedView, ...]
+    clean: tuple[RenderedView, ...]
+    per_view: tuple[tuple[ObjectInView, ...], ...]
+    views_seen: np.ndarray
+    visibility: list[dict[str, Any]]
+    formats: tuple[str, ...]
+    seconds: float = 0.0
+
+
+def scene_views(scene: Scene, measured, clean, cloud: LabelledCloud, cfg) -> SceneViews:
+    """Visibility of every object in every view and of every cloud point (tolerances of `cfg.labels`)."""
+    t0 = time.perf_counter()
+    per_view = objects_in_views(scene, tuple(clean), tuple(measured))
+    seen = views_seeing_points(cloud.xyz, tuple(clean), cfg.labels.vote_tolerance, cfg.labels.vote_tolerance_z2)
+    return SceneViews(tuple(measured), tuple(clean), per_view, seen, instance_visibility(scene, per_view, cloud),
+                      tuple(cfg.output.views), time.perf_counter() - t0)
+
+
+def views_root(root: Path, folder: str) -> Path:
+    return root / "views" / folder
+
+
+def _fresh(final: Path) -> Path:
+    """A temporary folder beside `final` (`<name>.tmp-<pid>`); removes `final` (an unfinished scene's) and dead
+    writers' temporaries of it first."""
+    final.parent.mkdir(parents=True, exist_ok=True)
+    for old in final.parent.glob(f"{final.name}.tmp-*"):
+        owner = temporary_owner(old)
+        if owner is not None and (owner == os.getpid() or not pid_alive(owner)):
+            shutil.rmtree(old, ignore_errors=True)
+    if final.exists():
+        shutil.rmtree(final)
+    tmp = final.with_name(f"{final.name}.tmp-{os.getpid()}")
+    tmp.mkdir()
+    return tmp
+
+
+def _commit(tmp: Path, final: Path, files: list[Path]) -> list[Path]:
+    os.replace(tmp, final)
+    return [final / f.relative_to(tmp) for f in files]
+
+
+def write_scene_views(sv: SceneViews, scene: Scene, scene_index: int, split: str, root: Path, folder: str,
+                      sidecar: Path) -> dict[str, str]:
+    """Write one scene's visibility sidecar and view folders; returns {name: path relative to root} of
+    every file written (for scene.json's `files` and the manifest's hashes)."""
+    written: list[Path] = [write_npz_atomic(sidecar / VISIBILITY_FILE, {"views_seen": sv.views_seen})]
+    vroot = views_root(root, folder)
+    sid = scene.scene_id
+    names = [f"{i:06d}.png" for i in range(len(sv.clean))]
+    if "frames" in sv.formats:
+        final = vroot / "frames" / split / sid
+        tmp = _fresh(final)
+        written += _commit(tmp, final, write_scene_frames(tmp, sv.measured, sv.clean))
+        file_names = [f"frames/{split}/{sid}/color/{n}" for n in names]
+    if "coco" in sv.formats:
+        if "frames" not in sv.formats:
+            final = vroot / "coco" / "images" / split / sid
+            tmp = _fresh(final)
+            files = [write_bytes_atomic(tmp / n, png_bytes(np.ascontiguousarray(v.color)))
+                     for n, v in zip(names, sv.measured, strict=True)]
+            written += _commit(tmp, final, files)
+            file_names = [f"coco/images/{split}/{sid}/{n}" for n in names]
+        part = vroot / "coco" / "parts" / split / f"{sid}.json"
+        part.parent.mkdir(parents=True, exist_ok=True)
+        written.append(write_json_atomic(part, scene_coco(scene, scene_index, sv.clean, sv.per_view, file_names)))
+    out = {}
+    for p in written:
+        rel = Path(p).relative_to(root).as_posix()
+        out["visibility" if rel.endswith(VISIBILITY_FILE) else rel.split(f"{folder}/", 1)[-1]] = rel
+    return out
+
+
+def finalize_views(root: Path, folder: str, jobs, finished, formats: tuple[str, ...]) -> list[Path]:
+    """Merge the finished scenes' COCO parts into coco/<split>.json (one per split with a finished scene);
+    `finished(job)` tells whether a scene is done. Returns the files written."""
+    if "coco" not in formats:
+        return []
+    vroot = views_root(root, folder)
+    by_split: dict[str, list[Path]] = {}
+    for job in jobs:
+        if finished(job):
+            by_split.setdefault(job.split, []).append(vroot / "coco" / "parts" / job.split / f"{job.scene_id}.json")
+    return [merge_coco(parts, vroot / "coco" / f"{split}.json", split) for split, parts in sorted(by_split.items())]
