@@ -48,7 +48,7 @@ def write_scene_frames(folder: Path, measured: tuple[RenderedView, ...], clean: 
     for sub in ("depth_clean", "instance", "semantic"):
         ensure_writable_dir(folder / sub)
     entries, files = [], []
-    for i, (mv, cv) in enumerate(zip(measured, clean, strict=True)):
+    for i, (_mv, cv) in enumerate(zip(measured, clean, strict=True)):
         rel = {sub: f"{sub}/{i:06d}.png" for sub in ("depth_clean", "instance", "semantic")}
         write_bytes_atomic(folder / rel["depth_clean"], png_bytes(encode_depth(cv.depth, scale, f"view {i} clean depth")))
         write_bytes_atomic(folder / rel["instance"], label_png(cv.instance))
