@@ -6,10 +6,13 @@ trajectory has its own frame (a Redwood / Open3D one often has the floor along -
 that takes the support plane to z = `plane_height` with its normal to +z.
 
 Rule (what "support plane" means here):
-1. Gravity cues: the cameras' up axes (-y of each OpenCV camera; people hold cameras upright), summed and
-   normalised; then minus their summed viewing axes (cameras look down at what stands on the support).
-   A cue whose axes cancel out (under 0.3 of the cameras agree) is not used. Steps 2-3 run with the first
-   cue and, when it finds no support plane (a top-down scan, whose up axes are horizontal), the second.
+1. Gravity cues (`up_cues`), from the poses alone: the normal of the cameras' x axes (cameras are held
+   without roll, so their x axes are horizontal; exact for a scan around a table, whatever its pitch);
+   for a scan from one heading, the sum of the cameras' up (-y) and minus-viewing axes (at most 45
+   degrees off for any downward pitch); the summed up axes alone; the summed minus-viewing axes alone.
+   Steps 2-3 run with the first cue and, only when it finds no plane at all near it, the next. Limits: a scan that sees only a wall, straight on with level cameras, looks like a top-down scan
+   of a floor and is levelled onto that wall; a top-down scan that also sees a large wall facing the
+   cameras' up axes takes that wall. Pass `--no-level` for such scans.
 2. Horizontal planes: RANSAC (seeded, `toolkit.seeding.make_rng`) on a 2 cm voxel sample of the cloud.
    The first, largest plane within `max_tilt_deg` (45) of the cue sets the horizontal (floor, table top
    or ceiling); later planes must be within `parallel_deg` (10) of it, so a slice through a wall corner
@@ -124,14 +127,33 @@ class Level:
 
 def up_cues(cameras_T: np.ndarray) -> list[tuple[str, np.ndarray]]:
     """The gravity cues (name, (3,) unit vector) of (M, 4, 4) T_world_from_camera poses, in the order tried:
-    "camera up" (the sum of the cameras' -y axes, when at least 0.3 of them agree), then "view" (minus the
-    sum of their viewing axes: cameras looking down at the support, e.g. a top-down scan)."""
+
+    "camera x axes": cameras are held without roll, so every camera's x axis is horizontal; when the x
+        axes span a plane (the cameras face different headings, as around a table), up is its normal (the
+        least eigenvector of sum x x^T), whatever the cameras' pitch; its sign from the cameras' -y axes
+        (from their viewing axes for a top-down scan).
+    "pitch 45": when they all face one way, up lies between each camera's -y axis (pitch 0) and minus its
+        viewing axis (looking straight down); the sum of both is at most 45 degrees off for any downward
+        pitch (15 at 30 or 60 degrees).
+    "camera up": the sum of the cameras' -y axes (off by the cameras' pitch when they all face one way).
+    "view": minus the sum of their viewing axes (cameras looking down at the support, e.g. top-down).
+    A cue is used only when at least 0.3 of the cameras agree on it (0.05 spread for the x axes).
+    """
     T = np.asarray(cameras_T, np.float64).reshape(-1, 4, 4)
+    m = len(T)
+    x, up_axes, view = T[:, :3, 0], -T[:, :3, 1], -T[:, :3, 2]
     cues = []
-    for name, axes in (("camera up", -T[:, :3, 1]), ("view", -T[:, :3, 2])):
-        s = axes.sum(axis=0)
-        if np.linalg.norm(s) >= 0.3 * len(T):
-            cues.append((name, s / np.linalg.norm(s)))
+    w, vecs = np.linalg.eigh(x.T @ x)
+    if w[1] >= 0.05 * m:
+        e = vecs[:, 0]
+        sy, sz = float(up_axes.sum(axis=0) @ e), float(view.sum(axis=0) @ e)
+        sign = sy if abs(sy) >= 0.1 * m else sz
+        if abs(sign) >= 0.1 * m:
+            cues.append(("camera x axes", e * np.sign(sign)))
+    for name, axes in (("pitch 45", up_axes + view), ("camera up", up_axes), ("view", view)):
+        total = axes.sum(axis=0)
+        if np.linalg.norm(total) >= 0.3 * m:
+            cues.append((name, total / np.linalg.norm(total)))
     if not cues:
         raise LevelError("the cameras give no up direction (their up and viewing axes cancel out)")
     return cues
@@ -208,9 +230,10 @@ def _ransac_plane(pts: np.ndarray, nrm: np.ndarray, up: np.ndarray, tilt_deg: fl
 
 
 def _planes_for_cue(pts: np.ndarray, nrm: np.ndarray, up: np.ndarray, centres: np.ndarray, s: LevelSettings,
-                    rng: np.random.Generator) -> list[Plane]:
-    """Support planes of the sample under one cue: the largest plane within max_tilt_deg of the cue sets
-    the horizontal (floor, table top or ceiling alike); then only planes within parallel_deg of it."""
+                    rng: np.random.Generator) -> tuple[list[Plane], bool]:
+    """(support planes of the sample under one cue, whether any plane at all was found near the cue): the
+    largest plane within max_tilt_deg of the cue sets the horizontal (floor, table top or ceiling alike);
+    then only planes within parallel_deg of it."""
     need = max(s.min_points, int(np.ceil(s.min_fraction * len(pts))))
     found_planes: list[tuple[np.ndarray, float, np.ndarray]] = []
     remaining, rem_n = pts, nrm
@@ -231,10 +254,9 @@ def _planes_for_cue(pts: np.ndarray, nrm: np.ndarray, up: np.ndarray, centres: n
         if n @ up > 0:  # cameras above it: a support plane (a ceiling's cameras-side normal points down)
             found_planes.append((n, d, remaining[mask]))
         remaining, rem_n = remaining[~mask], rem_n[~mask]
-    if not found_planes:
-        return []
+    any_plane = tilt != s.max_tilt_deg
     # heights along the first plane's normal, turned towards the cue
-    return [Plane(n, d, len(inl), float(np.median(inl @ ref))) for n, d, inl in found_planes]
+    return [Plane(n, d, len(inl), float(np.median(inl @ ref))) for n, d, inl in found_planes], any_plane
 
 
 def surfaces(planes: list[Plane], merge: float) -> list[list[Plane]]:
@@ -253,16 +275,17 @@ def surfaces(planes: list[Plane], merge: float) -> list[list[Plane]]:
 def horizontal_planes(xyz: np.ndarray, cameras_T: np.ndarray, settings: LevelSettings = LevelSettings(),
                       normals: np.ndarray | None = None) -> tuple[list[Plane], tuple[str, np.ndarray], int]:
     """(support planes with the cameras above them, the cue (name, unit vector) they were found with, the
-    sample size) of a cloud; steps 1-3 of the module docstring. The first cue of `up_cues` that finds any
-    support plane is used."""
+    sample size) of a cloud; steps 1-3 of the module docstring. The first cue of `up_cues` under which any
+    plane is found is used (a ceiling alone, with the cameras below it, confirms the camera-up cue and
+    gives no support plane)."""
     s = settings
     rng = make_rng(s.seed, "level-ransac")
     centres = np.asarray(cameras_T, np.float64).reshape(-1, 4, 4)[:, :3, 3]
     pts, nrm = _voxel_sample(np.asarray(xyz, np.float64), normals, s.sample_voxel, s.max_samples, rng)
     cues = up_cues(cameras_T)
     for cue in cues:
-        planes = _planes_for_cue(pts, nrm, cue[1], centres, s, rng)
-        if planes:
+        planes, any_plane = _planes_for_cue(pts, nrm, cue[1], centres, s, rng)
+        if planes or any_plane:  # a horizontal found under this cue (if only a ceiling): the cue holds
             return planes, cue, len(pts)
     return [], cues[0], len(pts)
 

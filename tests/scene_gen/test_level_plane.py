@@ -87,7 +87,7 @@ def test_floor_goes_to_z0_with_normal_up_in_any_frame(seed):
     assert len(level.planes) == 2 and level.gap_above() == pytest.approx(0.74, abs=0.01)  # floor, table; no ceiling
     R = level.T_world_from_trajectory[:3, :3]
     assert np.allclose(R.T @ R, np.eye(3), atol=1e-12) and np.linalg.det(R) == pytest.approx(1.0)
-    assert level.rms < 0.003 and level.cue == "camera up"
+    assert level.rms < 0.003 and level.cue == "camera x axes"
 
 
 def test_floor_beats_a_larger_table_top():
@@ -113,16 +113,16 @@ def test_only_a_table_top_visible_puts_it_at_plane_height():
     assert abs(_z_after(lifted, T, 0.74) - 0.74) < 0.001 and abs(_z_after(lifted, T, 0.0)) < 0.001
 
 
-def test_top_down_scan_uses_the_viewing_cue():
-    # cameras straight above the floor: their up axes are horizontal; the view cue finds the floor
+def test_top_down_scan():
+    # cameras straight above the floor: their up axes are horizontal; the pitch-45 (or view) cue finds the floor
     rng = np.random.default_rng(7)
     cams = np.stack([look_at(np.array([0.2 * i, 0.0, 1.0]), np.array([0.2 * i, 0.0, 0.0]), up=(0.0, 1.0, 0.0))
                      for i in range(5)])
     T = random_frame(11)
     xyz, cams_t = to_frame(T, _patch(rng, 50_000, -1.0, 1.0, 0.0), cams)
-    assert [name for name, _ in up_cues(cams_t)] == ["camera up", "view"]
+    assert [name for name, _ in up_cues(cams_t)] == ["pitch 45", "camera up", "view"]
     level = find_level(xyz, cams_t)
-    assert level.cue == "view" and abs(_z_after(level, T, 0.0)) < 0.001
+    assert level.cue in ("pitch 45", "view") and abs(_z_after(level, T, 0.0)) < 0.001
     assert np.allclose((level.T_world_from_trajectory @ T)[:3, :3] @ [0, 0, 1], [0, 0, 1], atol=1e-3)
 
 
@@ -187,3 +187,32 @@ def test_smallest_rotation():
         if v[2] > -0.99:  # least angle: the rotation axis is normal to both vectors
             axis = Rotation.from_matrix(R).as_rotvec()
             assert abs(axis @ v) < 1e-9
+
+
+def test_a_ceiling_alone_is_no_support_even_under_the_view_cue():
+    # cameras looking up at a ceiling: the first cue finds it (cameras below: not a support plane) and
+    # holds, so the view cue (which would call the ceiling a floor seen from above) is not tried
+    rng = np.random.default_rng(13)
+    cams = orbit(n=6, height=1.2, radius=1.0, target_z=2.6)
+    T = random_frame(6)
+    xyz, cams_t = to_frame(T, _patch(rng, 60_000, -2.0, 2.0, 2.6), cams)
+    assert [name for name, _ in up_cues(cams_t)][0] == "camera x axes"
+    with pytest.raises(LevelError, match="found no support plane"):
+        find_level(xyz, cams_t)
+
+
+def test_one_heading_steep_pitch_scan():
+    # every camera faces the same way, pitched 60 degrees down: the -y cue is 60 degrees off (beyond the 45
+    # degree gate, and 30 degrees from the objects' sides facing the cameras); the pitch-45 cue is 15 off
+    rng = np.random.default_rng(14)
+    cams = np.stack([look_at(np.array([-1.0, 0.2 * i - 0.4, 1.6]), np.array([-1.0 + 1.6 / np.tan(np.radians(60)),
+                                                                             0.2 * i - 0.4, 0.0])) for i in range(5)])
+    T = random_frame(7)
+    xyz, cams_t = to_frame(T, room(rng, walls=False, ceiling=False), cams)
+    cues = dict(up_cues(cams_t))
+    assert "camera x axes" not in cues  # all x axes parallel
+    up_scene = (np.linalg.inv(T)[:3, :3] @ cues["camera up"])
+    assert np.degrees(np.arccos(up_scene[2])) == pytest.approx(60.0, abs=0.5)
+    level = find_level(xyz, cams_t)
+    assert level.cue == "pitch 45"
+    assert abs(_z_after(level, T, 0.0)) < 0.001 and abs(_z_after(level, T, 0.74) - 0.74) < 0.001
