@@ -11,6 +11,10 @@ def _run_export(args: argparse.Namespace) -> int:
     from scene_gen.export.dispatch import export_scene, resolve_format
 
     fmt = resolve_format(args.out, args.format)  # every check runs before the scene is read or written
+    if fmt == "mjcf":
+        from scene_gen.export.mjcf import check_mjcf_name
+
+        check_mjcf_name(args.out)
     decomposition_preset(args.preset)
     check_output_file(args.out)
     scene = read_scene(args.scene)

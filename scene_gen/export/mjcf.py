@@ -12,9 +12,10 @@ from pathlib import Path
 
 import numpy as np
 
+from loaders.names import show, unsafe_reason
 from scene_gen.export._common import check_output_file, is_object, rigid_properties, safe_class_name
 from toolkit.contracts import Scene, SceneElement
-from toolkit.errors import ContractError
+from toolkit.errors import ConfigError, ContractError
 from toolkit.io import ensure_writable_dir, write_text_atomic
 from toolkit.taxonomy import class_name
 
@@ -122,6 +123,16 @@ def build_spec(scene: Scene, assets_dirname: str, cache=None, preset: str = "fas
     return spec, files
 
 
+def check_mjcf_name(path: str | os.PathLike[str]) -> None:
+    """ConfigError (before anything is written) when the file's stem cannot name its `<stem>_assets` mesh
+    folder: MuJoCo writes that name into the XML as UTF-8 text, so it must be printable UTF-8 without
+    separators or control characters."""
+    stem = Path(path).stem
+    why = unsafe_reason(f"{stem}_assets")
+    if why is not None:
+        raise ConfigError(f"--out {show(path)}: an MJCF file's mesh folder is named after its stem, and that {why}")
+
+
 def export_mjcf(scene: Scene, path: str | os.PathLike[str], cache=None, preset: str = "fast") -> Path:
     """Write `scene` as an MJCF model at `path` plus its meshes in `<stem>_assets/` beside it.
 
@@ -140,6 +151,7 @@ def export_mjcf(scene: Scene, path: str | os.PathLike[str], cache=None, preset: 
     Files are written atomically (meshes first, the XML last); stale `.obj` files left in the assets
     folder by an earlier export are removed. Returns `path`.
     """
+    check_mjcf_name(path)
     path = check_output_file(path)
     assets_dirname = f"{path.stem}_assets"
     spec, files = build_spec(scene, assets_dirname, cache=cache, preset=preset)

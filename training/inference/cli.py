@@ -19,6 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
+from loaders.names import NameAllocator, check_inside, show
 from toolkit.config import config_to_dict
 from toolkit.errors import ConfigError, FormatError
 from toolkit.io import ensure_writable_dir, write_json_atomic
@@ -40,6 +41,20 @@ def scene_inputs(inputs: list[str]) -> list[tuple[str, Path]]:
     return list(dict.fromkeys(named))
 
 
+def output_names(scenes: list[tuple[str, Path]]) -> tuple[list[tuple[str, Path]], dict[str, str]]:
+    """The scenes with names safe as output file names (`loaders.names`: no '.', '..', separators, control
+    characters or invalid UTF-8; unique), and {source path: new name} of those that had to be renamed."""
+    names = NameAllocator()
+    kept = [names.reserve("out", name, ".npz") for name, _ in scenes]
+    out, renamed = [], {}
+    for (name, path), ok in zip(scenes, kept, strict=True):
+        if not ok:
+            name = names.allocate("out", name, ".npz")
+            renamed[str(path)] = name
+        out.append((name, path))
+    return out, renamed
+
+
 def _segment_one(seg, name: str, path: Path, out: Path, rec, detail) -> dict:
     """Predict one scene, write `out/<name>.npz` (and log it to `rec` when given); its run record."""
     from loaders.torch.dataset import load_sample
@@ -49,7 +64,7 @@ def _segment_one(seg, name: str, path: Path, out: Path, rec, detail) -> dict:
     t0 = time.perf_counter()
     sample = load_sample(path)
     pred = seg.predict(sample["coord"], sample["color"])
-    write_prediction(out / f"{name}.npz", pred.semantic, pred.instance, pred.scores, pred.classes)
+    write_prediction(check_inside(out, out / f"{name}.npz"), pred.semantic, pred.instance, pred.scores, pred.classes)
     if rec is not None:
         from toolkit.vis.rerun_log import log_labelled_cloud
 
@@ -71,8 +86,10 @@ def run_segment(args: argparse.Namespace) -> int:
         raise ConfigError(f"--nms-iou must be in [0, 1], got {args.nms_iou}")
     if args.min_points is not None and args.min_points < 1:
         raise ConfigError(f"--min-points must be >= 1, got {args.min_points}")
-    scenes = scene_inputs(args.inputs)
+    scenes, renamed = output_names(scene_inputs(args.inputs))
     out = ensure_writable_dir(args.out)
+    for source, name in renamed.items():
+        print(f"segment: {show(source)}: its name cannot be a file name; written as {name}.npz", file=sys.stderr)
     from training.models_zoo import resolve_model
 
     seg = Segmenter.from_checkpoint(resolve_model(args.model), device=args.device, scorenet=args.scorenet)
@@ -115,6 +132,7 @@ def run_segment(args: argparse.Namespace) -> int:
             "min_points": cfg.min_points,
             "clustering": config_to_dict(cfg.clustering),
             "scenes": records,
+            "renamed": renamed,
             "recording": None if args.save is None else str(args.save),
         },
     )
