@@ -12,9 +12,15 @@ Sources must be regular files or folders (a FIFO or a device is refused, never o
 are built only from validated names (`loaders.names`): a scene or folder name that is `.`/`..`,
 empty, holds a separator or control character or is not UTF-8 is renamed (reported with a
 `NameWarning` and in `ConvertResult.renamed`), and every write is checked to stay under DST.
-Any folder structure below the root is mirrored (scenes are found by walking it, `meta_data`
-excluded). Every scene is read and validated (`loaders.toscene.validate_arrays`) before it is
-written, and every file is written atomically.
+Any folder structure below the root is mirrored (scenes are found by walking it, `meta_data` and
+temporaries excluded). Every scene is read and validated (`loaders.toscene.validate_arrays`) before it
+is written, and every file is written atomically.
+
+All or nothing (`convert_dataset`): the outputs are staged in `<DST>.tmp-<pid>` beside DST and moved into
+place only when every scene converted; otherwise `ConvertRefused` names every bad file grouped by reason
+and nothing is left (no DST, no staging folder, no parent folder created for it; an existing DST as it
+was). `skip_invalid=True` converts the rest and writes `DST/convert_report.json`. Pointcept output
+takes a label map for `segment.npy` (default toscene52: 0..51, -1 ignore; "raw" keeps the ids).
 
 Round trips are lossless: TO-Scene -> Pointcept -> TO-Scene and TO-Scene -> PLY -> TO-Scene give
 back every array with its dtype, shape and values bitwise, in the original key order and compression
@@ -25,11 +31,8 @@ recorded there and restored.
 
 from __future__ import annotations
 
-import contextlib
-import glob
 import os
 import re
-import shutil
 import stat
 import warnings
 from collections.abc import Iterator
@@ -40,10 +43,11 @@ from loaders.names import MAX_NAME_BYTES, NameAllocator, check_inside, sanitise,
 from loaders.ply import read_scene_ply, write_scene_ply
 from loaders.pointcept import folder_labels, is_scene_folder, scene_arrays_from_folder, write_scene_folder
 from loaders.settings import ReadLimits
+from loaders.staging import Staging
 from loaders.toscene.layout import default_data_dir, split_candidates
 from loaders.toscene.reader import FormatWarning, SceneFormatError, emit_warnings, read_scene, validate_arrays
 from toolkit.errors import ConfigError, FormatError, OutputError
-from toolkit.io import pid_alive, temporary_owner, write_bytes_atomic, write_json_atomic, write_npz_atomic
+from toolkit.io import write_bytes_atomic, write_json_atomic, write_npz_atomic
 from toolkit.progress import ProgressMode
 from toolkit.progress import progress as progress_bar
 
@@ -126,7 +130,7 @@ def _entries(root: Path) -> Iterator[tuple[str, Path]]:
         if here == root and variant_dirs:
             dirnames[:] = sorted(d for d in dirnames if d in variant_dirs)
             continue  # files directly in a dataset root are not scenes
-        dirnames[:] = sorted(d for d in dirnames if not (here == root and _is_meta(d)))
+        dirnames[:] = sorted(d for d in dirnames if not (here == root and _is_meta(d)) and ".tmp-" not in d)
         keep = []
         for d in dirnames:
             if is_scene_folder(here / d):
@@ -256,7 +260,7 @@ def convert_scene(src: str | os.PathLike[str], dst: str | os.PathLike[str], to: 
     labels = _labels_for(to, label_map)
     scene = load_scene(src, from_, limits)
     dst = Path(dst)
-    with _Staging(dst.parent) as staging:
+    with Staging(dst.parent) as staging:
         if to == "pointcept":
             stage = staging.new_folder(dst.name)
             save_scene(scene, stage, to, labels)
@@ -343,86 +347,6 @@ def _reason(exc: FormatError, path: Path) -> str:
     return text
 
 
-class _Staging:
-    """Output written beside its final place and moved in only when the whole job succeeded.
-
-    Staged folders are `<parent>/<name>.tmp-<pid>` (a crash leaves nothing under the final name, and a
-    later run removes them once this process is gone). Folders created for the output's parents are
-    removed again if the job fails, so a refused run leaves nothing behind.
-    """
-
-    def __init__(self, parent: Path) -> None:
-        self.parent = Path(parent)
-        self.created: list[Path] = []
-        self.stages: list[Path] = []
-        self.moved_aside: list[tuple[Path, Path]] = []
-        self.done = False
-
-    def __enter__(self) -> _Staging:
-        return self
-
-    def make_parent(self) -> None:
-        missing = []
-        p = self.parent
-        while not p.exists() and p != p.parent:
-            missing.append(p)
-            p = p.parent
-        try:
-            self.parent.mkdir(parents=True, exist_ok=True)
-        except OSError as exc:
-            raise OutputError(f"cannot create the output folder {show(self.parent)}: {exc.strerror or exc}") from exc
-        self.created += missing  # deepest first, as they must be removed
-
-    def new_folder(self, name: str) -> Path:
-        """A fresh staging folder for an output called `name` in the parent (stale ones of dead runs removed)."""
-        self.make_parent()
-        for old in self.parent.glob(f"{glob.escape(name)}.tmp-*"):
-            owner = temporary_owner(old)
-            if owner is not None and not pid_alive(owner) and old.is_dir():
-                shutil.rmtree(old, ignore_errors=True)
-        stage = self.parent / f"{name}.tmp-{os.getpid()}"
-        if stage.exists():
-            shutil.rmtree(stage)
-        try:
-            stage.mkdir()
-        except OSError as exc:
-            raise OutputError(f"cannot write beside {show(self.parent / name)}: {exc.strerror or exc}") from exc
-        self.stages.append(stage)
-        return stage
-
-    def commit(self, moves: list[tuple[Path, Path]]) -> None:
-        """Move each staged path to its target (an existing folder target is replaced as a whole)."""
-        for staged, target in moves:
-            if target.is_dir() and staged.is_dir():
-                aside = target.with_name(f"{target.name}.old.tmp-{os.getpid()}")
-                os.replace(target, aside)
-                self.moved_aside.append((aside, target))
-            target.parent.mkdir(parents=True, exist_ok=True)
-            os.replace(staged, target)
-        for aside, _ in self.moved_aside:
-            shutil.rmtree(aside, ignore_errors=True)
-        self.moved_aside = []
-        self.keep()
-
-    def keep(self) -> None:
-        self.done = True
-
-    def __exit__(self, exc_type, exc, tb) -> None:
-        for stage in self.stages:
-            if stage.exists() and (not self.done or stage.is_dir()):
-                shutil.rmtree(stage, ignore_errors=True)
-        if self.done:
-            return
-        for aside, target in self.moved_aside:  # put back what a failed commit moved aside
-            with contextlib.suppress(OSError):
-                if target.exists():
-                    shutil.rmtree(target, ignore_errors=True)
-                os.replace(aside, target)
-        for d in self.created:
-            with contextlib.suppress(OSError):
-                d.rmdir()
-
-
 REPORT_NAME = "convert_report.json"
 
 
@@ -483,7 +407,7 @@ def convert_dataset(
         warnings.warn(f"{source}: unsafe output name; written as {target}", NameWarning, stacklevel=2)
     existed = dst.exists()
     invalid: list[InvalidInput] = []
-    with _Staging(dst.parent) as staging:
+    with Staging(dst.parent) as staging:
         stage = staging.new_folder(dst.name)
         staged = {p: stage / outputs[p].relative_to(dst) for p in [*meta_files, *entries]}
         for p in meta_files:

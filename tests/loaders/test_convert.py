@@ -1,5 +1,4 @@
 import argparse
-import contextlib
 import subprocess
 import sys
 import warnings
@@ -9,8 +8,8 @@ import pytest
 from loaders_testdata import build_dataset, scene_arrays
 
 from loaders.cli import register_convert
-from loaders.label_maps import builtin_map
 from loaders.convert import convert_dataset, convert_scene, detect_format, load_scene
+from loaders.label_maps import builtin_map
 from loaders.ply import read_ply, read_scene_ply, write_ply
 from loaders.pointcept import read_scene_folder
 from loaders.toscene import ExtraKeyWarning, read_scene

@@ -204,3 +204,17 @@ def test_progress_policy_flags(tmp_path):
     assert len(read_split_list(tmp_path / "ds" / "meta_data" / "TO-vanilla" / "train.txt")) == 10
     assert (tmp_path / "d" / "meta_data" / "TO-vanilla" / "train.txt").read_bytes() == (
         tmp_path / "ds" / "meta_data" / "TO-vanilla" / "train.txt").read_bytes()
+
+
+def test_stale_staging_of_a_dead_run_is_removed_and_never_read_as_data(tmp_path):
+    plain = tmp_path / "plain"  # no TO-<variant> layout: every folder below is searched for scenes
+    plain.mkdir()
+    for i in range(5):
+        write_npz_atomic(plain / f"id{i}.npz", scene_arrays(n=200, seed=i))
+    dead = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"], capture_output=True, text=True)
+    stale = plain / f"out.tmp-{int(dead.stdout)}"  # a crashed run's staging (its process is gone)
+    stale.mkdir()
+    write_npz_atomic(stale / "id99.npz", scene_arrays(n=200, seed=99))
+    result = convert_dataset(plain, plain / "out", to="ply", progress=False)
+    assert result.scenes == 5 and sorted(p.name for p in (plain / "out").iterdir()) == [f"id{i}.ply" for i in range(5)]
+    assert not stale.exists() and sorted(p.name for p in plain.iterdir()) == [f"id{i}.npz" for i in range(5)] + ["out"]
