@@ -74,7 +74,7 @@ def level_lines(level: Level, settings: LevelSettings) -> list[str]:
     return [
         f"level: support plane = {which}; {level.inliers} points within {settings.distance * 1e3:g} mm of it "
         f"(rms {level.rms * 1e3:.2f} mm), normal {np.round(p.normal, 4).tolist()} in the trajectory frame "
-        f"({level.tilt_deg:.1f} degrees from its +z)",
+        f"({level.tilt_deg:.1f} degrees from its +z; gravity cue: {level.cue})",
         f"level: {TRANSFORM_KEY} = {_matrix_text(level.T_world_from_trajectory)} (stored in the output)",
     ]
 

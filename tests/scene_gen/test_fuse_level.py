@@ -255,3 +255,37 @@ def test_only_a_table_top_visible_goes_to_plane_height(table_only_folder, tmp_pa
     # --plane-height needs --level
     rc, _, err = _run(capsys, str(folder), "--out", str(tmp_path / "x.npz"), *common, "--no-level", "--plane-height", "0.7")
     assert rc == 2 and "--plane-height given with --no-level" in err and not (tmp_path / "x.npz").exists()
+
+
+def _ceiling_views(n: int = 6, z: float = 2.6):
+    """Cameras orbiting at 1.2 m, looking up at a grey ceiling z = 2.6 (exact z-depth per pixel)."""
+    from scene_gen.sensor.trajectory import look_at
+    from toolkit.contracts import Camera, CameraIntrinsics, RenderedView
+
+    k = CameraIntrinsics(48, 36, 40.0, 40.0, 23.5, 17.5)
+    u, v = np.meshgrid(np.arange(k.width), np.arange(k.height))
+    rays = np.stack([(u - k.cx) / k.fx, (v - k.cy) / k.fy, np.ones_like(u, float)], axis=-1)
+    views = []
+    for a in np.linspace(0.0, 2 * np.pi, n, endpoint=False):
+        T = look_at(np.array([np.cos(a), np.sin(a), 1.2]), np.array([0.0, 0.0, z]))
+        dz = rays @ T[:3, :3].T[:, 2]
+        depth = np.where(dz > 1e-6, (z - T[2, 3]) / np.maximum(dz, 1e-6), 0.0)
+        depth = np.where(depth < 3.0, depth, 0.0).astype(np.float32)
+        shape = depth.shape
+        views.append(RenderedView(Camera(f"c{len(views)}", k, T), np.full((*shape, 3), 200, np.uint8), depth,
+                                  np.full(shape, -1), np.full(shape, -1), np.zeros((*shape, 3), np.float32)))
+    return views
+
+
+def test_no_support_plane_exits_2_naming_the_folder_and_writes_nothing(tmp_path, capsys):
+    from scene_gen.fusion.frames import write_frames
+
+    write_frames(_ceiling_views(), tmp_path / "ceiling")
+    out = tmp_path / "o.npz"
+    rc = main(["fuse", str(tmp_path / "ceiling"), "--out", str(out), "--voxel", "0.01"])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert rc == 2 and len(err) == 1 and not out.exists()
+    assert str(tmp_path / "ceiling") in err[0] and "--level found no support plane" in err[0] and "--no-level" in err[0]
+    assert main(["fuse", str(tmp_path / "ceiling"), "--out", str(out), "--voxel", "0.01", "--no-level", "--quiet"]) == 0
+    with np.load(out) as z:
+        assert abs(float(np.median(z["xyz"][:, 2])) - 2.6) < 0.01  # the frames' own frame: the ceiling stays up
