@@ -89,6 +89,7 @@ def dataset_card(paths, jobs, run_record: dict[str, Any], versions: dict[str, st
     objects: Counter[str] = Counter()
     sources: dict[str, Counter[str]] = {}
     per_scene: list[int] = []
+    visibility: list[list[dict[str, Any]]] = []  # scenes' per-instance visibility (output.views / visibility)
     for job in jobs:
         marker = paths.done_marker(job)
         if not marker.exists():
@@ -100,8 +101,10 @@ def dataset_card(paths, jobs, run_record: dict[str, Any], versions: dict[str, st
             name = o.get("library") or o.get("source", "procedural")
             sources.setdefault(name, Counter())[o.get("license", "unknown")] += 1
         per_scene.append(record["points"])
+        if "visibility" in record:
+            visibility.append(record["visibility"])
     cfg = run_record["config"]
-    return {
+    card = {
         "format": "tabletop.dataset_card", "version": 1,
         "name": f"TO-{cfg['output']['variant']} (synthetic, tabletop-toolkit)",
         "preset": run_record["preset"], "seed": run_record["seed"],
@@ -124,6 +127,11 @@ def dataset_card(paths, jobs, run_record: dict[str, Any], versions: dict[str, st
         "license": "Generated data: CC BY 4.0. Meshes: see `sources` (each object's licence is in its scene.json).",
         "versions": versions,
     }
+    if visibility:  # issue 18: occlusion statistics over the run (scene_gen.views.visibility)
+        from scene_gen.views.visibility import visibility_summary
+
+        card["visibility"] = visibility_summary(visibility)
+    return card
 
 
 def class_mix_report(objects: Counter[str], weights: Any) -> dict[str, Any]:
@@ -172,6 +180,12 @@ def card_readme(card: dict[str, Any]) -> str:
     for name, n in card["class_histogram"]["objects"].items():
         tgt = mix.get("target", {}).get(name)
         lines.append(f"| {name} | {n} | {n / total:.3f} | {'' if tgt is None else f'{tgt:.3f}'} | {pts.get(name, 0):,} |")
+    vis = card.get("visibility")
+    if vis:
+        oc = ", ".join(f"{k} {v}" for k, v in vis["occlusion_class"].items() if v)
+        lines += ["", f"Visibility ({vis['instances']} objects; mean visible fraction {vis['mean_visible_fraction']}): "
+                      f"{oc}; {vis['instances_hidden_in_some_view']} hidden in some view, "
+                      f"{vis['instances_without_cloud_points']} without cloud points (per scene: sidecar scene.json)"]
     lines += ["", card["format_notes"], "", f"License: {card['license']}", ""]
     return "\n".join(lines)
 
