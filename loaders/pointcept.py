@@ -233,6 +233,10 @@ def write_scene_folder(folder: str | os.PathLike[str], arrays: Mapping[str, np.n
         if not _same(_inverse(key, out, arr.dtype, labels), arr):
             outputs[SIDE_PREFIX + key] = (arr, f"the exact source {key!r} (not recoverable from {stem}.npy)")
     folder.mkdir(parents=True, exist_ok=True)
+    (folder / "meta.json").unlink(missing_ok=True)  # the folder is incomplete until meta.json is back
+    for stem in (*POINTCEPT_ASSETS, *(SIDE_PREFIX + k for k in FILES)):  # a rewrite leaves no stale asset
+        if stem not in outputs:
+            (folder / f"{stem}.npy").unlink(missing_ok=True)
     files = {}
     for stem, (arr, role) in outputs.items():
         write_bytes_atomic(folder / f"{stem}.npy", _npy_bytes(arr))
@@ -350,7 +354,9 @@ def toscene_labels(stored: Mapping[str, np.ndarray], meta: Mapping[str, Any] | N
         sem = np.asarray(stored["segment"]).astype(np.int64)
         inst = np.asarray(stored["instance"]).astype(np.int64) if "instance" in stored else np.zeros(n, np.int64)
         return sem, inst
+    written = dict(meta.get("files", {})) if meta else {}
     side_sem, side_inst = SIDE_PREFIX + "semantic_label", SIDE_PREFIX + "instance_label"
+    stored = {k: v for k, v in stored.items() if not k.startswith(SIDE_PREFIX) or k in written}
     sem = (np.asarray(stored[side_sem]) if side_sem in stored
            else _inverse("semantic_label", stored["segment"], np.dtype(np.int64), labels)).astype(np.int64)
     if side_inst in stored:
@@ -396,7 +402,7 @@ def scene_arrays_from_folder(folder: str | os.PathLike[str]) -> tuple[dict[str, 
             if v2:
                 stem = stems[key]
                 side = SIDE_PREFIX + key
-                if side in stored:
+                if side in stored and side in meta.get("files", {}):
                     out[key] = np.ascontiguousarray(stored[side].astype(dtype))
                     continue
             else:

@@ -153,3 +153,19 @@ def test_version_1_folders_still_read(tmp_path):
     out = convert_scene(folder, tmp_path / "v2", to="pointcept")
     assert json.loads((out / "meta.json").read_text())["version"] == 2
     assert np.array_equal(np.load(out / "segment.npy"), _index_of(a["semantic_label"]))
+
+
+def test_rewriting_a_folder_with_another_label_map_leaves_no_stale_file(tmp_path):
+    from loaders.pointcept import read_scene_folder, toscene_labels, write_scene_folder
+
+    a = scene_arrays(n=300, k=3)
+    a["normal"] = np.tile(np.float32([0, 0, 1]), (300, 1))
+    folder = write_scene_folder(tmp_path / "s", a)  # toscene52: raw ids kept aside
+    assert (folder / "toscene_semantic_label.npy").is_file() and (folder / "normal.npy").is_file()
+    b = scene_arrays(n=300, k=2, seed=5)  # another scene, raw ids, no normals
+    write_scene_folder(folder, b, label_map="raw")
+    assert not (folder / "toscene_semantic_label.npy").exists() and not (folder / "normal.npy").exists()
+    back = load_scene(folder).arrays
+    assert list(back) == list(b) and all(np.array_equal(back[k], b[k]) for k in b)
+    sem, _ = toscene_labels(*read_scene_folder(folder))
+    assert np.array_equal(sem, b["semantic_label"])
