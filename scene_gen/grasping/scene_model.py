@@ -178,6 +178,8 @@ def load_instances(path: str | Path, cloud: Cloud | None) -> Cloud:
             arrays = {k: z[k] for k in z.files}
     except (OSError, ValueError) as exc:
         raise FormatError(f"{path}: cannot read predicted instances ({exc})") from exc
+    if "instance_offsets" in arrays and "instance_indices" in arrays and "instance" not in arrays:
+        arrays["instance"] = _labels_from_masks(path, arrays, cloud)
     key = "instance_label" if "instance_label" in arrays else "instance"
     if key not in arrays:
         raise FormatError(f"{path}: missing key 'instance_label' (or 'instance' of a `tabletop segment` output), "
@@ -197,6 +199,25 @@ def load_instances(path: str | Path, cloud: Cloud | None) -> Cloud:
     else:
         raise FormatError(f"{path}: has no xyz and the scene has no cloud to align it with")
     return Cloud(xyz, inst.astype(np.int64), str(path))
+
+
+def _labels_from_masks(path: Path, arrays: dict, cloud: Cloud | None) -> np.ndarray:
+    """Per-point instance ids 1..K from overlapping masks (`tabletop segment`'s format v2: point indices
+    `instance_indices[offsets[k]:offsets[k+1]]` of instance k+1): a point in several masks goes to the one
+    with the highest score (ties: the lower id), as a robot picking one segment per object would."""
+    idx = np.asarray(arrays["instance_indices"]).astype(np.int64)
+    off = np.asarray(arrays["instance_offsets"]).astype(np.int64)
+    k = len(off) - 1
+    scores = np.asarray(arrays.get("scores", np.ones(k)), np.float64)
+    n = len(arrays["xyz"]) if "xyz" in arrays else (len(cloud.xyz) if cloud is not None else int(idx.max(initial=-1)) + 1)
+    if k < 0 or len(scores) != k or off[0] != 0 or off[-1] != len(idx) or np.any(np.diff(off) < 0) \
+            or (len(idx) and (idx.min() < 0 or idx.max() >= n)):
+        raise FormatError(f"{path}: instance_indices / instance_offsets / scores do not describe {k} masks over "
+                          f"{n} points")
+    labels = np.zeros(n, np.int64)
+    for j in sorted(range(k), key=lambda j: (scores[j], -j)):  # highest score (then lowest id) written last
+        labels[idx[off[j]:off[j + 1]]] = j + 1
+    return labels
 
 
 def mesh_world(path: str | Path, mass: float | None = None, friction: float | None = None, class_name_: str | None = None,

@@ -122,3 +122,20 @@ def test_predicted_instances_equal_to_the_truth_give_the_truths_outcomes(grasp_d
     assert worse.success_rate() < truth.success_rate()
     header = worse.table("class").splitlines()[0].split()
     assert ("merged" in header or "not_segmented" in header) and "merged" not in truth.table("class")
+
+
+def test_overlapping_prediction_masks_become_one_segment_per_point(tmp_path):
+    """A `segment` v2 file with overlapping masks: each point goes to its highest-scoring mask."""
+    from scene_gen.grasping.scene_model import Cloud, load_instances
+
+    xyz = np.zeros((6, 3))
+    # mask 1 (score 0.9): points 0-3; mask 2 (score 0.5): points 2-5 -> points 2, 3 stay with mask 1
+    np.savez(tmp_path / "p.npz", version=np.int64(2), semantic=np.zeros(6, np.int32),
+             instance_indices=np.array([0, 1, 2, 3, 2, 3, 4, 5]), instance_offsets=np.array([0, 4, 8]),
+             scores=np.array([0.9, 0.5]), classes=np.array([50, 51]))
+    got = load_instances(tmp_path / "p.npz", Cloud(xyz, np.zeros(6, np.int64)))
+    assert got.instance.tolist() == [1, 1, 1, 1, 2, 2]
+    np.savez(tmp_path / "q.npz", instance_indices=np.array([0, 9]), instance_offsets=np.array([0, 2]),
+             scores=np.array([1.0]))
+    with pytest.raises(Exception, match="do not describe 1 masks over 6 points"):
+        load_instances(tmp_path / "q.npz", Cloud(xyz, np.zeros(6, np.int64)))
