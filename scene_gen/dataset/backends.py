@@ -50,10 +50,13 @@ def ray_outcomes(run_job: Callable, todo: list, args: tuple, workers: int, addre
     ray = require("ray", "--ray (Ray-cluster generation)")
     started = False
     if not ray.is_initialized():
+        import logging
+
+        # WARNING: Ray's INFO line ("Started a local Ray instance.") is chatter that --quiet must not print
         if address is None:
-            ray.init(num_cpus=max(workers, 1), include_dashboard=False, log_to_driver=False)
+            ray.init(num_cpus=max(workers, 1), include_dashboard=False, log_to_driver=False, logging_level=logging.WARNING)
         else:
-            ray.init(address=address, log_to_driver=False)
+            ray.init(address=address, log_to_driver=False, logging_level=logging.WARNING)
         started = True
     try:
         task = ray.remote(num_cpus=1, max_retries=RAY_TASK_RETRIES)(run_job)

@@ -73,6 +73,15 @@ def test_off_a_terminal_generate_writes_plain_lines_and_quiet_writes_nothing(tmp
     assert "scenes written: 1" in plain.stderr and plain.stdout.startswith("wrote ")
 
 
+@pytest.mark.parametrize("backend", [("--workers", "2"), ("--ray", "--workers", "2")], ids=["pool", "ray"])
+def test_quiet_is_silent_with_worker_processes_and_ray(tmp_path, backend):
+    if "--ray" in backend:
+        pytest.importorskip("ray")
+    res = _generate(tmp_path / "q", 2, "--quiet", *backend, *TINY)
+    assert res.returncode == 0 and res.stdout == "" and res.stderr == ""  # Ray's INFO start-up line was printed
+    assert (tmp_path / "q" / "manifest.jsonl").read_text().count('"done"') == 2
+
+
 def test_on_a_terminal_generate_draws_a_bar_with_an_eta(tmp_path):
     leader, follower = pty.openpty()
     try:
