@@ -1,0 +1,392 @@
+"""Dense per-scene grasp labels (issue 19): candidates on every object, each tried in the settled clutter.
+
+`label_scene(scene, cloud, settings, seed)` samples candidate grasps per object from two sources:
+    mesh   points sampled (seeded, area-weighted) on the object's true posed mesh, planned by
+           `scene_gen.grasping.planner.plan_object` (primitive fits + antipodal pairs) with every other
+           fused point of the scene as obstacles;
+    cloud  the object's own fused points, planned the same way (what a robot would see).
+Both check each candidate against the points with the gripper's measured finger/pad/palm boxes
+(`GripperGeometry`, the real finger geometry as MuJoCo measures it). Candidates of the two sources
+are interleaved best first; an object with fewer than `min_per_object` surviving candidates is topped
+up with seeded jittered copies of its own candidates (source "jitter") or, without any, top-down
+grasps over its mesh centre (source "fallback"): these are meant to give failures as well as successes.
+Every candidate is then tried with MuJoCo (`scene_gen.grasping.validate`) in the scene's settled world
+(`scene_gen.grasping.scene_model.scene_world`, the same world `tabletop grasp validate --scene` builds).
+
+Poses are rounded to float32 before they are tried, so a replay of the stored (float32) poses with
+`tabletop grasp validate --scene DIR/idN --grasps grasps.npz` runs exactly the same trials.
+
+Files (`write_scene_grasps`), in the scene's sidecar folder:
+    grasps.npz  pose (G, 4, 4) float32 T_world_from_grasp (grasp frame: TCP between the pads, +z approach,
+                +x closing; `scene_gen.grasping.frames`), width (G,) float32 m (object width between the
+                pads at planning), instance (G,) int32, class_id (G,) int32, success (G,) bool, reason (G,)
+                int8 index into reason_names, source (G,) int8 index into source_names, score (G,) float32,
+                contact_indices (C,) int64 / contact_offsets (G + 1,) int64: the cloud points between the
+                open pads at the grasp pose (grasp k: contact_indices[offsets[k]:offsets[k + 1]], indices into
+                the scene's TO-Scene cloud), gripper (str), gripper_hash (str, sha256 of its model),
+                trial_seed (int64), format / version.
+    grasps.csv  VGN-style: scene_id, qx, qy, qz, qw, x, y, z, width, label (1 success, 0 failure). Frame:
+                world metres; the quaternion is VGN's grasp frame (+z approach, fingers close along +y), i.e.
+                ours turned -90 degrees about z.
+"""
+
+from __future__ import annotations
+
+import csv
+import hashlib
+import io
+import math
+import time
+from dataclasses import dataclass, field
+from functools import lru_cache
+from pathlib import Path
+
+import numpy as np
+
+from toolkit.errors import ConfigError, FormatError
+from toolkit.io import write_npz_atomic, write_text_atomic
+from toolkit.seeding import derive_seed, make_rng
+
+GRASPS_FORMAT = "tabletop.scene_grasps"
+GRASPS_VERSION = 1
+GRASPS_NPZ = "grasps.npz"
+GRASPS_CSV = "grasps.csv"
+#: Candidate sources, as indexed by grasps.npz's `source`.
+LABEL_SOURCES = ("mesh", "cloud", "jitter", "fallback")
+CSV_COLUMNS = ("scene_id", "qx", "qy", "qz", "qw", "x", "y", "z", "width", "label")
+
+
+@dataclass(frozen=True)
+class LabelSettings:
+    """How many grasps a scene gets and how they are sampled.
+
+    Attributes:
+        per_scene: at least this many grasps are tried per scene (spread evenly over its objects).
+        min_per_object: and at least this many per object.
+        mesh_points: points sampled on each object's true mesh.
+        antipodal_samples: first contacts sampled per object and source by the planner.
+        jitter_position / jitter_angle: size (m, rad) of the seeded perturbations that top up objects.
+        gripper: a gripper spec file (`scene_gen.grasping.mjcf_gripper`), "" = the parametric parallel jaw.
+    """
+
+    per_scene: int = 200
+    min_per_object: int = 5
+    mesh_points: int = 3000
+    antipodal_samples: int = 60
+    jitter_position: float = 0.015
+    jitter_angle: float = 0.35
+    gripper: str = ""
+
+    def __post_init__(self) -> None:
+        if self.per_scene < 1 or self.min_per_object < 1 or self.mesh_points < 10 or self.antipodal_samples < 0:
+            raise ConfigError("grasps: per_scene >= 1, min_per_object >= 1, mesh_points >= 10, antipodal_samples >= 0")
+
+
+@dataclass(frozen=True, eq=False)
+class SceneGrasps:
+    """The tried grasps of one scene (arrays as in grasps.npz) and what made them.
+
+    Attributes: see the module docstring for the arrays; `seconds` (plan, trials) are wall times (not written).
+    """
+
+    scene_id: str
+    pose: np.ndarray
+    width: np.ndarray
+    instance: np.ndarray
+    class_id: np.ndarray
+    success: np.ndarray
+    reason: np.ndarray
+    source: np.ndarray
+    score: np.ndarray
+    contact_indices: np.ndarray
+    contact_offsets: np.ndarray
+    gripper: str
+    gripper_hash: str
+    trial_seed: int
+    reason_names: tuple[str, ...]
+    seconds: dict = field(default_factory=dict)
+
+    def __len__(self) -> int:
+        return len(self.pose)
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        return {"format": np.array(GRASPS_FORMAT), "version": np.array(GRASPS_VERSION, np.int64),
+                "pose": self.pose, "width": self.width, "instance": self.instance, "class_id": self.class_id,
+                "success": self.success, "reason": self.reason, "reason_names": np.array(self.reason_names),
+                "source": self.source, "source_names": np.array(LABEL_SOURCES), "score": self.score,
+                "contact_indices": self.contact_indices, "contact_offsets": self.contact_offsets,
+                "gripper": np.array(self.gripper), "gripper_hash": np.array(self.gripper_hash),
+                "trial_seed": np.array(self.trial_seed, np.int64)}
+
+    def summary(self) -> dict:
+        """JSON-able counts: total, successes, per reason, and per class name (tried, success, rate)."""
+        from toolkit.taxonomy import class_name
+
+        reasons = {name: int((self.reason == k).sum()) for k, name in enumerate(self.reason_names)}
+        per_class: dict[str, dict] = {}
+        for cid in sorted(set(self.class_id.tolist())):
+            m = self.class_id == cid
+            n, ok = int(m.sum()), int(self.success[m].sum())
+            per_class[class_name(int(cid))] = {"tried": n, "success": ok}
+        return {"tried": len(self), "success": int(self.success.sum()), "reasons": reasons, "per_class": per_class,
+                "objects": len(set(self.instance.tolist())), "gripper": self.gripper}
+
+
+# ---------------------------------------------------------------------------------------- gripper
+
+
+def gripper_hash(model) -> str:
+    """sha256 of everything in a GripperModel that shapes a trial (XML, assets, frames, limits)."""
+    h = hashlib.sha256()
+    for part in (model.name, model.xml, model.root_body, model.actuator, repr(model.ctrl_open), repr(model.ctrl_close),
+                 ",".join(model.pad_geoms), repr(model.force_limit), repr(model.pad_friction)):
+        h.update(part.encode())
+        h.update(b"\0")
+    h.update(np.asarray(model.T_root_from_grasp, np.float64).tobytes())
+    for name, data in model.assets:
+        h.update(name.encode() + b"\0" + hashlib.sha256(data).digest())
+    return h.hexdigest()
+
+
+@lru_cache(maxsize=4)
+def gripper_of(spec: str = ""):
+    """(GripperModel, GripperGeometry) of a spec file, or of the default parametric gripper for ""."""
+    from scene_gen.grasping.gripper import ParallelJawGripper, measure_gripper
+
+    if spec:
+        from scene_gen.grasping.mjcf_gripper import load_gripper_spec
+
+        model = load_gripper_spec(spec)
+    else:
+        model = ParallelJawGripper().model()
+    return model, measure_gripper(model)
+
+
+# ---------------------------------------------------------------------------------------- sampling
+
+
+def sample_surface(vertices: np.ndarray, faces: np.ndarray, n: int, rng: np.random.Generator) -> np.ndarray:
+    """(n, 3) points on a triangle mesh, area-weighted, from `rng` (float64, the mesh's frame)."""
+    v = np.asarray(vertices, np.float64)
+    tri = v[np.asarray(faces, np.int64)]
+    area = 0.5 * np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1)
+    if not area.sum() > 0:
+        return tri.reshape(-1, 3)[:n]
+    k = rng.choice(len(tri), size=n, p=area / area.sum())
+    r1, r2 = rng.random(n), rng.random(n)
+    s = np.sqrt(r1)
+    w = np.stack([1 - s, s * (1 - r2), s * r2], 1)
+    return np.einsum("nj,njk->nk", w, tri[k])
+
+
+def _jittered(pose: np.ndarray, rng: np.random.Generator, pos: float, ang: float) -> np.ndarray:
+    from scene_gen.grasping.frames import rotation_about
+
+    T = pose.copy()
+    T[:3, 3] += rng.uniform(-pos, pos, 3)
+    R = rotation_about(T[:3, 2], rng.uniform(-ang, ang))[:3, :3] @ \
+        rotation_about(T[:3, 0], rng.uniform(-ang / 2, ang / 2))[:3, :3]
+    T[:3, :3] = R @ T[:3, :3]
+    return T
+
+
+def _fallback(centre: np.ndarray, top: float, k: int, rng: np.random.Generator) -> list[np.ndarray]:
+    from scene_gen.grasping.frames import grasp_pose
+
+    out = []
+    for _ in range(k):
+        yaw = rng.uniform(0, np.pi)
+        p = np.array([centre[0], centre[1], top - rng.uniform(0.01, 0.03)])
+        out.append(grasp_pose(p, (0.0, 0.0, -1.0), (np.cos(yaw), np.sin(yaw), 0.0)))
+    return out
+
+
+def _as_float32(T: np.ndarray) -> np.ndarray:
+    """The pose as it is stored (float32), re-orthonormalised in float64 would change it: keep it exact."""
+    return np.asarray(T, np.float32).astype(np.float64)
+
+
+def between_pads(xyz: np.ndarray, tree, poses: np.ndarray, geometry) -> list[np.ndarray]:
+    """Per pose, the sorted indices (int64) of the points inside the open pads' closing region.
+
+    xyz: (N, 3) world points; poses: (G, 4, 4) T_world_from_grasp; the region is the box between the
+    pads' inner faces (pad_x) over their common contact area (pad_y, pad_z), grasp frame.
+    """
+    from scene_gen.grasping.frames import invert
+
+    lo = np.array([geometry.pad_x[0], geometry.pad_y[0], geometry.pad_z[0]])
+    hi = np.array([geometry.pad_x[1], geometry.pad_y[1], geometry.pad_z[1]])
+    radius = float(np.linalg.norm(np.maximum(np.abs(lo), np.abs(hi))))
+    out = []
+    for T in poses:
+        near = np.asarray(tree.query_ball_point(T[:3, 3], radius), np.int64)
+        if len(near) == 0:
+            out.append(near)
+            continue
+        Ti = invert(T)
+        local = xyz[near] @ Ti[:3, :3].T + Ti[:3, 3]
+        inside = np.all((local >= lo) & (local <= hi), axis=1)
+        out.append(np.sort(near[inside]))
+    return out
+
+
+def _object_candidates(obj, mask: np.ndarray, xyz: np.ndarray, geometry, planner, want: int, settings: LabelSettings,
+                       seed: int, support: float) -> list[tuple[np.ndarray, int, float, float]]:
+    """(pose, source index, width, score) for one object, interleaving mesh and cloud candidates best first."""
+    from scene_gen.grasping.planner import plan_object
+
+    iid = obj.instance_id
+    T = obj.T_world_from_object
+    pts = sample_surface(obj.asset.vertices, obj.asset.faces, settings.mesh_points, make_rng(seed, "mesh_points", iid))
+    pts = pts @ T[:3, :3].T + T[:3, 3]
+    others = xyz[~mask]
+    lists = []
+    for src, target in ((0, pts), (1, xyz[mask])):
+        if len(target) < 10:
+            lists.append([])
+            continue
+        plan = plan_object(target, others, geometry, planner, support_height=support, key=f"{src}:{iid}")
+        lists.append([(c.pose, src, c.width, c.score) for c in plan.candidates])
+    merged = []
+    for k in range(max(len(lists[0]), len(lists[1]))):
+        for lst in lists:
+            if k < len(lst):
+                merged.append(lst[k])
+    merged = merged[:want]
+    if len(merged) < want:
+        rng = make_rng(seed, "top_up", iid)
+        if merged:
+            base = list(merged)
+            while len(merged) < want:
+                P, _, w, _ = base[len(merged) % len(base)]
+                merged.append((_jittered(P, rng, settings.jitter_position, settings.jitter_angle), 2, w, 0.0))
+        else:
+            top = float(pts[:, 2].max())
+            centre = pts.mean(axis=0)
+            merged += [(P, 3, float("nan"), 0.0) for P in _fallback(centre, top, want, rng)]
+    return merged
+
+
+def label_scene(scene, cloud, settings: LabelSettings = LabelSettings(), seed: int = 0, collision: str = "auto",
+                cache=None, trial=None) -> SceneGrasps:
+    """Sample, try and label the grasps of one scene (see the module docstring).
+
+    Args:
+        scene: the settled `toolkit.contracts.Scene`.  cloud: its `LabelledCloud` (the written TO-Scene cloud).
+        seed: the scene's seed; sampling and trial streams derive from it.  collision: the scene's
+            physics.collision setting (the world is built as `tabletop grasp validate --scene` builds it).
+        trial: `TrialSettings` (default protocol when None).
+    """
+    from scipy.spatial import cKDTree
+
+    from scene_gen.grasping.planner import PlannerSettings
+    from scene_gen.grasping.scene_model import scene_world
+    from scene_gen.grasping.trial import REASONS, TrialSettings
+    from scene_gen.grasping.validate import GraspTask, ValidationJob, validate_many
+
+    t0 = time.perf_counter()
+    model, geometry = gripper_of(settings.gripper)
+    trial = trial or TrialSettings()
+    sw = scene_world(scene, collision, cache)
+    xyz = np.asarray(cloud.xyz, np.float64)
+    inst = np.asarray(cloud.instance, np.int64)
+    objects = list(scene.objects)
+    planner = PlannerSettings(antipodal_samples=settings.antipodal_samples, seed=derive_seed(seed, "grasp_labels"),
+                              max_candidates=max(settings.min_per_object, math.ceil(settings.per_scene / max(len(objects), 1))))
+    want = planner.max_candidates
+    rows = []  # (pose, source, width, score, instance, class_id, target)
+    for k, obj in enumerate(objects):
+        mask = inst == obj.instance_id
+        for P, src, w, s in _object_candidates(obj, mask, xyz, geometry, planner, want, settings, seed,
+                                               scene.table_top_height):
+            rows.append((_as_float32(P), src, w, s, obj.instance_id, obj.class_id, sw.world.index_of(obj.instance_id)))
+    t1 = time.perf_counter()
+    trial_seed = derive_seed(seed, "grasp_trials")
+    tasks = tuple(GraspTask(index=i, pose=r[0], target=r[6], info={"instance": r[4]}) for i, r in enumerate(rows))
+    report = validate_many([ValidationJob(world=sw.world, gripper=model, tasks=tasks, settings=trial, seed=trial_seed,
+                                          geometry=geometry)], 1)[0]
+    t2 = time.perf_counter()
+    poses = np.stack([r[0] for r in rows]).astype(np.float32) if rows else np.zeros((0, 4, 4), np.float32)
+    contacts = between_pads(xyz, cKDTree(xyz), poses.astype(np.float64), geometry) if rows else []
+    lengths = np.array([len(c) for c in contacts], np.int64)
+    code = {r: i for i, r in enumerate(REASONS)}
+    return SceneGrasps(
+        scene_id=scene.scene_id, pose=poses,
+        width=np.array([r[2] for r in rows], np.float32), instance=np.array([r[4] for r in rows], np.int32),
+        class_id=np.array([r[5] for r in rows], np.int32),
+        success=np.array([res.success for res in report.results], bool),
+        reason=np.array([code[res.reason] for res in report.results], np.int8),
+        source=np.array([r[1] for r in rows], np.int8), score=np.array([r[3] for r in rows], np.float32),
+        contact_indices=np.concatenate(contacts).astype(np.int64) if contacts else np.zeros(0, np.int64),
+        contact_offsets=np.concatenate([[0], np.cumsum(lengths)]).astype(np.int64),
+        gripper=model.name, gripper_hash=gripper_hash(model), trial_seed=trial_seed, reason_names=tuple(REASONS),
+        seconds={"plan": t1 - t0, "trials": t2 - t1, "contacts": time.perf_counter() - t2})
+
+
+# ---------------------------------------------------------------------------------------- files
+
+
+def vgn_quaternion(R: np.ndarray) -> np.ndarray:
+    """(4,) x, y, z, w (scipy / VGN order) of VGN's grasp rotation for our grasp rotation R (3, 3)."""
+    from scene_gen.grasping.frames import quat_wxyz
+
+    Rz = np.array([[0.0, 1.0, 0.0], [-1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])  # -90 degrees about z
+    w, x, y, z = quat_wxyz(np.asarray(R, np.float64) @ Rz)
+    return np.array([x, y, z, w])
+
+
+def grasps_csv(grasps: SceneGrasps) -> str:
+    """The VGN-style CSV text of a scene's grasps (columns CSV_COLUMNS)."""
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(CSV_COLUMNS)
+    for T, width, ok in zip(grasps.pose.astype(np.float64), grasps.width, grasps.success, strict=True):
+        q = vgn_quaternion(T[:3, :3])
+        w.writerow([grasps.scene_id, *(f"{v:.9g}" for v in q), *(f"{v:.9g}" for v in T[:3, 3]),
+                    "" if not np.isfinite(width) else f"{float(width):.9g}", int(ok)])
+    return buf.getvalue()
+
+
+def write_scene_grasps(grasps: SceneGrasps, folder: str | Path) -> dict[str, Path]:
+    """Write grasps.npz and grasps.csv into `folder` (atomically); returns {"grasps": npz, "grasps_csv": csv}."""
+    folder = Path(folder)
+    npz, text = folder / GRASPS_NPZ, folder / GRASPS_CSV
+    write_npz_atomic(npz, grasps.arrays())
+    write_text_atomic(text, grasps_csv(grasps))
+    return {"grasps": npz, "grasps_csv": text}
+
+
+REQUIRED = ("pose", "instance", "success", "reason", "reason_names", "contact_indices", "contact_offsets",
+            "gripper_hash")
+
+
+def read_scene_grasps(path: str | Path) -> dict[str, np.ndarray]:
+    """The arrays of a grasps.npz; FormatError naming the file and the field when one is missing or wrong."""
+    path = Path(path)
+    try:
+        with np.load(path, allow_pickle=False) as z:
+            arrays = {k: z[k] for k in z.files}
+    except (OSError, ValueError) as exc:
+        raise FormatError(f"{path}: cannot read grasps ({exc})") from exc
+    if str(arrays.get("format", "")) != GRASPS_FORMAT:
+        raise FormatError(f"{path}: field 'format' must be {GRASPS_FORMAT!r}, got {arrays.get('format')!r}")
+    for key in REQUIRED:
+        if key not in arrays:
+            raise FormatError(f"{path}: missing field {key!r}")
+    g = len(arrays["pose"])
+    if arrays["pose"].shape != (g, 4, 4):
+        raise FormatError(f"{path}: field 'pose' must be (G, 4, 4), got {arrays['pose'].shape}")
+    for key in ("instance", "success", "reason"):
+        if arrays[key].shape != (g,):
+            raise FormatError(f"{path}: field {key!r} must be ({g},) like pose, got {arrays[key].shape}")
+    off = arrays["contact_offsets"]
+    if off.shape != (g + 1,) or (g and (off[0] != 0 or off[-1] != len(arrays["contact_indices"]))) \
+            or np.any(np.diff(off) < 0):
+        raise FormatError(f"{path}: field 'contact_offsets' must be ({g + 1},) non-decreasing from 0 to "
+                          f"len(contact_indices)")
+    return arrays
+
+
+__all__ = ["GRASPS_CSV", "GRASPS_NPZ", "LABEL_SOURCES", "LabelSettings", "SceneGrasps", "between_pads", "grasps_csv",
+           "gripper_hash", "gripper_of", "label_scene", "read_scene_grasps", "sample_surface", "vgn_quaternion",
+           "write_scene_grasps"]
