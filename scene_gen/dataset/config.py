@@ -178,6 +178,18 @@ class OutputConfig:
 
 
 @dataclass(frozen=True)
+class GraspsConfig:
+    """Per-scene grasp labels (issue 19, scene_gen/grasping/labels.py): candidates on every object tried in
+    the settled clutter with MuJoCo, written to sidecar grasps.npz / grasps.csv. Off by default."""
+
+    enabled: bool = False
+    per_scene: int = field(default=200, metadata=in_range(1, 100_000))
+    min_per_object: int = field(default=5, metadata=in_range(1, 10_000))
+    # a gripper spec file (scene_gen/grasping/mjcf_gripper.py); "" = the parametric parallel jaw
+    gripper: str = ""
+
+
+@dataclass(frozen=True)
 class GenerateConfig:
     scene: SceneConfig = SceneConfig()
     physics: PhysicsConfig = PhysicsConfig()
@@ -187,6 +199,7 @@ class GenerateConfig:
     density: DensityConfig = DensityConfig()
     split: SplitConfig = SplitConfig()
     output: OutputConfig = OutputConfig()
+    grasps: GraspsConfig = GraspsConfig()
 
 
 def preset_names() -> tuple[str, ...]:
