@@ -13,22 +13,26 @@ One folder per scene (`write_scene_frames`):
     labels.json              {"format": "tabletop.frame_labels", "version": 1, "depth_scale", per frame:
                              depth_clean, instance, semantic paths and T_world_from_camera (the true pose)}
 
-`tabletop fuse` on the folder fuses the measured frames as the generator did.
+`tabletop fuse` on the folder fuses the measured frames as the generator did (frames.json is the layout
+`scene_gen.fusion.frames.write_frames` writes; `read_frames` reads it).
 """
 
 from __future__ import annotations
 
+import io
 from pathlib import Path
 
 import numpy as np
 
-from scene_gen.fusion.frames import write_frames
-from scene_gen.fusion.rgbd_images import encode_depth, png_bytes
+from scene_gen.fusion.frames import FRAMES_FILE, FRAMES_FORMAT, FRAMES_VERSION
+from scene_gen.fusion.rgbd_images import encode_depth
 from toolkit.contracts import RenderedView
-from toolkit.io import ensure_writable_dir, write_bytes_atomic, write_json_atomic
+from toolkit.io import json_dumps
 
 LABELS_FILE = "labels.json"
 LABELS_FORMAT = "tabletop.frame_labels"
+#: zlib level of the view PNGs: 1 encodes about a third faster than PIL's default 6 for ~5 % larger files
+PNG_LEVEL = 1
 
 
 def depth_scale_for(views: tuple[RenderedView, ...]) -> int:
@@ -37,28 +41,55 @@ def depth_scale_for(views: tuple[RenderedView, ...]) -> int:
     return 10000 if top * 10000 < 65535 else 1000
 
 
+def fast_png(array: np.ndarray) -> bytes:
+    """PNG bytes of an (H, W) uint8/uint16 or (H, W, 3) uint8 image at zlib level PNG_LEVEL."""
+    from PIL import Image
+
+    buf = io.BytesIO()
+    Image.fromarray(np.ascontiguousarray(array)).save(buf, format="PNG", compress_level=PNG_LEVEL)
+    return buf.getvalue()
+
+
+def put(path: Path, data: bytes | str) -> Path:
+    """Write a file inside a temporary view folder (made whole by the folder's rename, so no per-file
+    rename or fsync); returns its path."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    if isinstance(data, str):
+        path.write_text(data)
+    else:
+        path.write_bytes(data)
+    return path
+
+
 def label_png(image: np.ndarray) -> bytes:
     """A 16-bit PNG of an int32 label image; negative values (nothing hit) become 0."""
-    return png_bytes(np.clip(image, 0, 65535).astype(np.uint16))
+    return fast_png(np.clip(image, 0, 65535).astype(np.uint16))
 
 
-def write_scene_frames(folder: Path, measured: tuple[RenderedView, ...], clean: tuple[RenderedView, ...]) -> list[Path]:
-    """Write the frames folder of one scene (see the module docstring); returns the files written."""
-    scale = depth_scale_for(measured + clean)
-    for sub in ("depth_clean", "instance", "semantic"):
-        ensure_writable_dir(folder / sub)
-    entries, files = [], []
-    for i, (_mv, cv) in enumerate(zip(measured, clean, strict=True)):
-        rel = {sub: f"{sub}/{i:06d}.png" for sub in ("depth_clean", "instance", "semantic")}
-        write_bytes_atomic(folder / rel["depth_clean"], png_bytes(encode_depth(cv.depth, scale, f"view {i} clean depth")))
-        write_bytes_atomic(folder / rel["instance"], label_png(cv.instance))
-        write_bytes_atomic(folder / rel["semantic"], label_png(cv.semantic))
-        files += [folder / r for r in rel.values()]
-        entries.append({"name": cv.camera.name, **rel,
-                        "T_world_from_camera": np.asarray(cv.camera.T_world_from_camera, np.float64).tolist()})
-    files.append(write_json_atomic(folder / LABELS_FILE, {"format": LABELS_FORMAT, "version": 1, "depth_scale": scale,
-                                                          "frames": entries}))
-    index = write_frames(measured, folder, depth_scale=scale)
-    files += [folder / f"{sub}/{i:06d}.png" for i in range(len(measured)) for sub in ("color", "depth")]
-    files.append(Path(index))
+def write_scene_frames(folder: Path, measured: tuple[RenderedView, ...], clean: tuple[RenderedView, ...],
+                       scale: int) -> list[Path]:
+    """Write the frames folder of one scene (see the module docstring; depth at `scale` units per metre)
+    into `folder`; returns the files written, frames.json last."""
+    k = measured[0].camera.intrinsics
+    entries, labels, files = [], [], []
+    for i, (mv, cv) in enumerate(zip(measured, clean, strict=True)):
+        if mv.camera.intrinsics != k:
+            raise ValueError(f"view {i} has intrinsics {mv.camera.intrinsics}, view 0 {k}: one camera per folder")
+        rel = {sub: f"{sub}/{i:06d}.png" for sub in ("color", "depth", "depth_clean", "instance", "semantic")}
+        files += [put(folder / rel["color"], fast_png(mv.color)),
+                  put(folder / rel["depth"], fast_png(encode_depth(mv.depth, scale, f"view {i}"))),
+                  put(folder / rel["depth_clean"], fast_png(encode_depth(cv.depth, scale, f"view {i} clean depth"))),
+                  put(folder / rel["instance"], label_png(cv.instance)),
+                  put(folder / rel["semantic"], label_png(cv.semantic))]
+        entries.append({"name": mv.camera.name, "color": rel["color"], "depth": rel["depth"],
+                        "T_world_from_camera": np.asarray(mv.camera.T_world_from_camera, np.float64).tolist()})
+        labels.append({"name": cv.camera.name, "depth_clean": rel["depth_clean"], "instance": rel["instance"],
+                       "semantic": rel["semantic"],
+                       "T_world_from_camera": np.asarray(cv.camera.T_world_from_camera, np.float64).tolist()})
+    files.append(put(folder / LABELS_FILE, json_dumps({"format": LABELS_FORMAT, "version": 1, "depth_scale": scale,
+                                                       "frames": labels})))
+    files.append(put(folder / FRAMES_FILE, json_dumps({
+        "format": FRAMES_FORMAT, "version": FRAMES_VERSION,
+        "intrinsics": {"width": k.width, "height": k.height, "fx": k.fx, "fy": k.fy, "cx": k.cx, "cy": k.cy},
+        "depth_scale": scale, "frames": entries})))
     return files

@@ -7,6 +7,8 @@ Layout under the dataset root DIR (variant "vanilla"; split = the scene's TO-Sce
     DIR/views/TO-vanilla/coco/parts/<split>/id<N>.json  scene_gen.views.coco (this scene's images, annotations)
     DIR/views/TO-vanilla/coco/images/<split>/id<N>/     colour images for coco when frames is not written
     DIR/views/TO-vanilla/coco/<split>.json              merged at the end of every run (finished scenes only)
+    DIR/views/TO-vanilla/bop/<split>/<index 6>/         scene_gen.views.bop (scenewise BOP; scene_gt.json and
+    DIR/views/TO-vanilla/bop/models/                    models/ written at the end of every run: object ids)
 
 Atomicity: a scene's view folder is written under `<name>.tmp-<pid>` and renamed into place; the scene is
 finished only when its sidecar scene.json (written after, listing every view file with the manifest's
@@ -15,6 +17,7 @@ hashes) exists, so a killed run leaves nothing that a resume trusts; the unfinis
 
 from __future__ import annotations
 
+import json
 import os
 import shutil
 import time
@@ -24,8 +27,9 @@ from typing import Any
 
 import numpy as np
 
+from scene_gen.views.bop import finalize_bop, scene_folder, write_scene_bop
 from scene_gen.views.coco import merge_coco, scene_coco
-from scene_gen.views.frames import write_scene_frames
+from scene_gen.views.frames import depth_scale_for, fast_png, put, write_scene_frames
 from scene_gen.views.visibility import (
     ObjectInView,
     instance_visibility,
@@ -33,8 +37,7 @@ from scene_gen.views.visibility import (
     views_seeing_points,
 )
 from toolkit.contracts import LabelledCloud, RenderedView, Scene
-from toolkit.io import pid_alive, temporary_owner, write_bytes_atomic, write_json_atomic, write_npz_atomic
-from scene_gen.fusion.rgbd_images import png_bytes
+from toolkit.io import pid_alive, temporary_owner, write_json_atomic, write_npz_atomic
 
 VISIBILITY_FILE = "visibility.npz"
 
@@ -98,22 +101,27 @@ def write_scene_views(sv: SceneViews, scene: Scene, scene_index: int, split: str
     vroot = views_root(root, folder)
     sid = scene.scene_id
     names = [f"{i:06d}.png" for i in range(len(sv.clean))]
+    scale = depth_scale_for(sv.measured + sv.clean)
+    frames = None
     if "frames" in sv.formats:
-        final = vroot / "frames" / split / sid
-        tmp = _fresh(final)
-        written += _commit(tmp, final, write_scene_frames(tmp, sv.measured, sv.clean))
+        frames = vroot / "frames" / split / sid
+        tmp = _fresh(frames)
+        written += _commit(tmp, frames, write_scene_frames(tmp, sv.measured, sv.clean, scale))
         file_names = [f"frames/{split}/{sid}/color/{n}" for n in names]
     if "coco" in sv.formats:
         if "frames" not in sv.formats:
             final = vroot / "coco" / "images" / split / sid
             tmp = _fresh(final)
-            files = [write_bytes_atomic(tmp / n, png_bytes(np.ascontiguousarray(v.color)))
-                     for n, v in zip(names, sv.measured, strict=True)]
+            files = [put(tmp / n, fast_png(v.color)) for n, v in zip(names, sv.measured, strict=True)]
             written += _commit(tmp, final, files)
             file_names = [f"coco/images/{split}/{sid}/{n}" for n in names]
         part = vroot / "coco" / "parts" / split / f"{sid}.json"
         part.parent.mkdir(parents=True, exist_ok=True)
         written.append(write_json_atomic(part, scene_coco(scene, scene_index, sv.clean, sv.per_view, file_names)))
+    if "bop" in sv.formats:
+        final = scene_folder(vroot, split, scene_index)
+        tmp = _fresh(final)
+        written += _commit(tmp, final, write_scene_bop(tmp, scene, sv.clean, sv.measured, sv.per_view, scale, frames))
     out = {}
     for p in written:
         rel = Path(p).relative_to(root).as_posix()
@@ -121,14 +129,18 @@ def write_scene_views(sv: SceneViews, scene: Scene, scene_index: int, split: str
     return out
 
 
-def finalize_views(root: Path, folder: str, jobs, finished, formats: tuple[str, ...]) -> list[Path]:
-    """Merge the finished scenes' COCO parts into coco/<split>.json (one per split with a finished scene);
-    `finished(job)` tells whether a scene is done. Returns the files written."""
-    if "coco" not in formats:
-        return []
+def finalize_views(root: Path, folder: str, jobs, marker, formats: tuple[str, ...]) -> list[Path]:
+    """The run-level view files from the finished scenes (`marker(job)`: a scene's done marker, its scene.json):
+    coco/<split>.json merged from the parts (one per split with a finished scene), and for bop the object ids,
+    each scene's scene_gt.json and models/. Returns the files written."""
     vroot = views_root(root, folder)
-    by_split: dict[str, list[Path]] = {}
-    for job in jobs:
-        if finished(job):
+    done = [job for job in jobs if marker(job).exists()]
+    out: list[Path] = []
+    if "coco" in formats:
+        by_split: dict[str, list[Path]] = {}
+        for job in done:
             by_split.setdefault(job.split, []).append(vroot / "coco" / "parts" / job.split / f"{job.scene_id}.json")
-    return [merge_coco(parts, vroot / "coco" / f"{split}.json", split) for split, parts in sorted(by_split.items())]
+        out += [merge_coco(parts, vroot / "coco" / f"{split}.json", split) for split, parts in sorted(by_split.items())]
+    if "bop" in formats and done:
+        out += finalize_bop(root, vroot, [(job, json.loads(marker(job).read_text())) for job in done])
+    return out

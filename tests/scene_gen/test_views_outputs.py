@@ -1,7 +1,8 @@
-"""Per-view outputs of `tabletop generate` (issue 18): a 3-scene run with output.views=[frames, coco].
+"""Per-view outputs of `tabletop generate` (issue 18): a 3-scene run with output.views=[frames, bop, coco].
 
 pycocotools reads the COCO files and its annToMask equals the written instance masks on every annotation;
-the manifest hashes every view file; `tabletop fuse` of a frames folder reproduces the scene's cloud
+the BOP files follow the BOP conventions (models projected with cam_K and the gt poses land in their
+masks, visib_fract = px_count_visib / px_count_all, one obj_id per mesh); the manifest hashes every view file; `tabletop fuse` of a frames folder reproduces the scene's cloud
 (median within 1 mm); a default run writes no views; a view folder is only ever in place whole.
 """
 
@@ -34,7 +35,7 @@ def _png(path: Path) -> np.ndarray:
 @pytest.fixture(scope="module")
 def run(tmp_path_factory) -> Path:
     out = tmp_path_factory.mktemp("views") / "ds"
-    cfg = resolve_generate_config("vanilla", None, (*SMALL, "output.views=[frames,coco]"))
+    cfg = resolve_generate_config("vanilla", None, (*SMALL, "output.views=[frames,bop,coco]"))
     generate_dataset(out, 3, 7, cfg, progress=False)
     return out
 
@@ -131,3 +132,70 @@ def test_default_run_writes_no_views(tmp_path):
     assert not (tmp_path / "ds" / "views").exists()
     rec = _records(tmp_path / "ds")[0]
     assert "visibility" not in rec and not any(k.startswith(("frames", "coco", "visib")) for k in rec["files"])
+
+
+def _bop_scenes(run: Path):
+    for rec in _records(run):
+        yield rec, run / VIEWS / "bop" / rec["split"] / f"{rec['index']:06d}"
+
+
+def test_bop_models_project_into_their_masks(run):
+    import trimesh
+    from scipy.ndimage import binary_dilation
+
+    models = run / VIEWS / "bop" / "models"
+    info = json.loads((models / "models_info.json").read_text())
+    names = json.loads((models / "obj_ids.json").read_text())
+    mesh_of = {}
+    checked = 0
+    for rec, folder in _bop_scenes(run):
+        cams = json.loads((folder / "scene_camera.json").read_text())
+        gt = json.loads((folder / "scene_gt.json").read_text())
+        gt_info = json.loads((folder / "scene_gt_info.json").read_text())
+        assert len(cams) == len(gt) == len(gt_info) == len(rec["cameras"])
+        for view, entries in gt.items():
+            K = np.array(cams[view]["cam_K"]).reshape(3, 3)
+            # the camera pose of scene_camera is the true one
+            T_cw = np.linalg.inv(np.array(rec["cameras"][int(view)]["T_world_from_camera"]))
+            assert np.allclose(np.array(cams[view]["cam_R_w2c"]).reshape(3, 3), T_cw[:3, :3], atol=1e-9)
+            assert np.allclose(cams[view]["cam_t_w2c"], T_cw[:3, 3] * 1000, atol=1e-6)
+            for g, (e, inf, obj) in enumerate(zip(entries, gt_info[view], rec["objects"], strict=True)):
+                assert names[str(e["obj_id"])] == obj["asset"]  # one id per mesh, across scenes
+                a, v = inf["px_count_all"], inf["px_count_visib"]
+                assert inf["visib_fract"] == pytest.approx(v / a if a else 0.0, abs=1e-6)
+                mask = _png(folder / "mask" / f"{int(view):06d}_{g:06d}.png") > 0
+                visib = _png(folder / "mask_visib" / f"{int(view):06d}_{g:06d}.png") > 0
+                assert int(mask.sum()) == a and int(visib.sum()) == v and not np.any(visib & ~mask)
+                if e["obj_id"] not in mesh_of:
+                    mesh_of[e["obj_id"]] = trimesh.load(models / f"obj_{e['obj_id']:06d}.ply", process=False)
+                # area-weighted surface points of the model (mm, model frame), fixed seed
+                pts = np.asarray(trimesh.sample.sample_surface(mesh_of[e["obj_id"]], 2000, seed=0)[0])
+                pc = pts @ np.array(e["cam_R_m2c"]).reshape(3, 3).T + np.array(e["cam_t_m2c"])
+                uv = pc @ K.T
+                u, w = np.rint(uv[:, 0] / uv[:, 2]).astype(int), np.rint(uv[:, 1] / uv[:, 2]).astype(int)
+                h, wd = mask.shape
+                inside = (pc[:, 2] > 0) & (u >= 0) & (u < wd) & (w >= 0) & (w < h)
+                if a == 0 or inside.mean() < 1.0 or inf["visib_fract"] < 1.0:
+                    continue  # BOP's check: unoccluded objects wholly in the image
+                # a vertex of a sub-pixel part (a fork's tine) may fall between pixel centres: one pixel of slack
+                near = binary_dilation(mask, np.ones((3, 3), bool))
+                assert near[w, u].mean() >= 0.95, (obj["asset"], view, near[w, u].mean())
+                checked += 1
+    assert checked >= 5
+    for oid, mesh in mesh_of.items():
+        v = np.asarray(mesh.vertices)
+        d = np.sqrt(((v[:, None, :] - v[None, :, :]) ** 2).sum(-1)).max() if len(v) < 4000 else None
+        if d is not None:
+            assert info[str(oid)]["diameter"] == pytest.approx(d, rel=1e-6)
+        assert info[str(oid)]["size_z"] == pytest.approx(np.ptp(v[:, 2]), rel=1e-6)
+
+
+def test_bop_depth_is_the_measured_depth_in_mm(run):
+    rec, folder = next(_bop_scenes(run))
+    cams = json.loads((folder / "scene_camera.json").read_text())
+    frames = run / VIEWS / "frames" / rec["split"] / rec["scene_id"]
+    scale = json.loads((frames / "frames.json").read_text())["depth_scale"]
+    for view in cams:
+        bop = _png(folder / "depth" / f"{int(view):06d}.png").astype(np.float64) * cams[view]["depth_scale"]
+        ours = _png(frames / "depth" / f"{int(view):06d}.png").astype(np.float64) / scale * 1000
+        assert np.allclose(bop, ours, atol=1e-9) and bop.max() > 0
