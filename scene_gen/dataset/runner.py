@@ -71,7 +71,7 @@ from toolkit.taxonomy import class_name
 
 #: Per-scene stages in run order. "coacd": CoACD decompositions computed (cache misses) while composing or
 #: settling, taken out of those two; 0 once the cache is warm (`tabletop assets warm` fills it ahead).
-STAGES = ("compose", "coacd", "settle", "render", "noise", "fuse", "label", "views", "write")
+STAGES = ("compose", "coacd", "settle", "render", "noise", "fuse", "label", "views", "grasps", "write")
 RUN_FILE = "run.json"
 SIDECAR_VERSION = 1
 
@@ -119,6 +119,7 @@ class SceneResult:
     tracked_cameras: tuple[Camera, ...] = ()  # the poses fusion used (== cameras without pose error)
     quality: dict[str, Any] | None = None  # CloudQuality.as_dict() when output.quality_report is on
     views: Any = None  # scene_gen.views.writer.SceneViews when output.views / output.visibility ask for it
+    grasps: Any = None  # scene_gen.grasping.labels.SceneGrasps when grasps.enabled
 
 
 def make_scene(job: SceneJob, cfg: GenerateConfig) -> SceneResult:
@@ -134,8 +135,15 @@ def make_scene(job: SceneJob, cfg: GenerateConfig) -> SceneResult:
 
         views = scene_views(built.scene, scanned.views, scanned.clean_views, scanned.cloud, cfg)
         seconds["views"] = views.seconds
+    grasps = None
+    if cfg.grasps.enabled:  # issue 19: grasps tried in the settled clutter (scene_gen.grasping.labels)
+        from scene_gen.grasping.labels import label_scene_for_run
+
+        t0 = time.perf_counter()
+        grasps = label_scene_for_run(built.scene, scanned.cloud, cfg, job.seed)
+        seconds["grasps"] = time.perf_counter() - t0
     return SceneResult(job=job, scene=built.scene, cameras=scanned.cameras, cloud=scanned.cloud,
-                       tracked_cameras=scanned.tracked_cameras, quality=scanned.quality, views=views,
+                       tracked_cameras=scanned.tracked_cameras, quality=scanned.quality, views=views, grasps=grasps,
                        skipped=built.skipped,
                        seconds=seconds, attempt=built.attempt, failures=built.failures,
                        removed=built.settle.removed if built.settle is not None else ())
@@ -271,12 +279,21 @@ def write_scene(result: SceneResult, cfg: GenerateConfig, run_seed: int, preset:
         from scene_gen.views.writer import write_scene_views
 
         view_files = write_scene_views(result.views, result.scene, job.index, job.split, paths.root, paths.folder, side)
+    grasp_files: dict[str, str] = {}
+    if result.grasps is not None:  # issue 19: grasps.npz + grasps.csv (scene_gen.grasping.labels)
+        from scene_gen.grasping.labels import write_scene_grasps
+
+        written = write_scene_grasps(result.grasps, side)
+        grasp_files = {k: p.relative_to(paths.root).as_posix() for k, p in written.items()}
     seconds = {**result.seconds, "write": time.perf_counter() - t0}
     write_json_atomic(side / TIMING, {k: round(v, 4) for k, v in seconds.items()})  # run log, not data
     record = sidecar_record(result, cfg, run_seed, preset, paths)
     if result.views is not None:
         record["visibility"] = result.views.visibility
         record["files"].update(view_files)
+    if result.grasps is not None:
+        record["grasps"] = result.grasps.summary()
+        record["files"].update(grasp_files)
     write_json_atomic(paths.done_marker(job), record)
     return time.perf_counter() - t0
 

@@ -202,7 +202,7 @@ def _fallback(centre: np.ndarray, top: float, k: int, rng: np.random.Generator) 
 
 
 def _as_float32(T: np.ndarray) -> np.ndarray:
-    """The pose as it is stored (float32), re-orthonormalised in float64 would change it: keep it exact."""
+    """The pose exactly as grasps.npz stores it (float32), back in float64: what is tried is what is stored."""
     return np.asarray(T, np.float32).astype(np.float64)
 
 
@@ -295,7 +295,7 @@ def label_scene(scene, cloud, settings: LabelSettings = LabelSettings(), seed: i
                               max_candidates=max(settings.min_per_object, math.ceil(settings.per_scene / max(len(objects), 1))))
     want = planner.max_candidates
     rows = []  # (pose, source, width, score, instance, class_id, target)
-    for k, obj in enumerate(objects):
+    for obj in objects:
         mask = inst == obj.instance_id
         for P, src, w, s in _object_candidates(obj, mask, xyz, geometry, planner, want, settings, seed,
                                                scene.table_top_height):
@@ -321,6 +321,17 @@ def label_scene(scene, cloud, settings: LabelSettings = LabelSettings(), seed: i
         contact_offsets=np.concatenate([[0], np.cumsum(lengths)]).astype(np.int64),
         gripper=model.name, gripper_hash=gripper_hash(model), trial_seed=trial_seed, reason_names=tuple(REASONS),
         seconds={"plan": t1 - t0, "trials": t2 - t1, "contacts": time.perf_counter() - t2})
+
+
+def label_settings_of(cfg) -> LabelSettings:
+    """LabelSettings from a GenerateConfig's `grasps` section."""
+    g = cfg.grasps
+    return LabelSettings(per_scene=g.per_scene, min_per_object=g.min_per_object, gripper=g.gripper)
+
+
+def label_scene_for_run(scene, cloud, cfg, seed: int) -> SceneGrasps:
+    """`label_scene` as `tabletop generate` calls it: settings from cfg.grasps, the run's collision setting."""
+    return label_scene(scene, cloud, label_settings_of(cfg), seed, collision=cfg.physics.collision)
 
 
 # ---------------------------------------------------------------------------------------- files
@@ -388,5 +399,5 @@ def read_scene_grasps(path: str | Path) -> dict[str, np.ndarray]:
 
 
 __all__ = ["GRASPS_CSV", "GRASPS_NPZ", "LABEL_SOURCES", "LabelSettings", "SceneGrasps", "between_pads", "grasps_csv",
-           "gripper_hash", "gripper_of", "label_scene", "read_scene_grasps", "sample_surface", "vgn_quaternion",
+           "gripper_hash", "gripper_of", "label_scene", "label_scene_for_run", "label_settings_of", "read_scene_grasps", "sample_surface", "vgn_quaternion",
            "write_scene_grasps"]
