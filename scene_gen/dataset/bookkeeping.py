@@ -90,6 +90,7 @@ def dataset_card(paths, jobs, run_record: dict[str, Any], versions: dict[str, st
     sources: dict[str, Counter[str]] = {}
     per_scene: list[int] = []
     visibility: list[list[dict[str, Any]]] = []  # scenes' per-instance visibility (output.views / visibility)
+    grasps: list[dict[str, Any]] = []  # scenes' grasp label summaries (grasps.enabled)
     for job in jobs:
         marker = paths.done_marker(job)
         if not marker.exists():
@@ -103,6 +104,8 @@ def dataset_card(paths, jobs, run_record: dict[str, Any], versions: dict[str, st
         per_scene.append(record["points"])
         if "visibility" in record:
             visibility.append(record["visibility"])
+        if "grasps" in record:
+            grasps.append(record["grasps"])
     cfg = run_record["config"]
     card = {
         "format": "tabletop.dataset_card", "version": 1,
@@ -131,7 +134,28 @@ def dataset_card(paths, jobs, run_record: dict[str, Any], versions: dict[str, st
         from scene_gen.views.visibility import visibility_summary
 
         card["visibility"] = visibility_summary(visibility)
+    if grasps:  # issue 19: grasp labels over the run
+        card["grasps"] = grasp_summary(grasps)
     return card
+
+
+def grasp_summary(scenes: list[dict[str, Any]]) -> dict[str, Any]:
+    """Run totals of the scenes' grasp summaries (scene.json "grasps"): tried, success, per reason, per
+    class (tried, success, success_rate) and the fewest grasps a scene got."""
+    reasons: Counter[str] = Counter()
+    tried: Counter[str] = Counter()
+    ok: Counter[str] = Counter()
+    for g in scenes:
+        reasons.update(g["reasons"])
+        for cls, c in g["per_class"].items():
+            tried[cls] += c["tried"]
+            ok[cls] += c["success"]
+    total = sum(g["tried"] for g in scenes)
+    return {"scenes": len(scenes), "tried": total, "success": sum(g["success"] for g in scenes),
+            "min_per_scene": min(g["tried"] for g in scenes), "reasons": dict(sorted(reasons.items())),
+            "per_class": {c: {"tried": tried[c], "success": ok[c], "success_rate": round(ok[c] / tried[c], 4)}
+                          for c in sorted(tried)},
+            "gripper": sorted({g["gripper"] for g in scenes})}
 
 
 def class_mix_report(objects: Counter[str], weights: Any) -> dict[str, Any]:
@@ -186,6 +210,12 @@ def card_readme(card: dict[str, Any]) -> str:
         lines += ["", f"Visibility ({vis['instances']} objects; mean visible fraction {vis['mean_visible_fraction']}): "
                       f"{oc}; {vis['instances_hidden_in_some_view']} hidden in some view, "
                       f"{vis['instances_without_cloud_points']} without cloud points (per scene: sidecar scene.json)"]
+    gr = card.get("grasps")
+    if gr:
+        lines += ["", f"Grasps ({gr['tried']} tried in {gr['scenes']} scenes, {gr['success']} lifted; gripper "
+                      f"{', '.join(gr['gripper'])}; per scene: sidecar grasps.npz, grasps.csv)", "",
+                  "| class | tried | success rate |", "|---|---:|---:|"]
+        lines += [f"| {c} | {v['tried']} | {v['success_rate']:.3f} |" for c, v in gr["per_class"].items()]
     lines += ["", card["format_notes"], "", f"License: {card['license']}", ""]
     return "\n".join(lines)
 
