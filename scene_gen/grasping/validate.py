@@ -280,12 +280,13 @@ def write_results_json(path, reports: Sequence[ValidationReport], meta: dict | N
     return record
 
 
-CSV_FIRST = ("scene", "index", "reason", "target", "held")
+CSV_FIRST = ("scene", "index", "success", "reason", "target", "held")
 
 
 def results_csv(reports: Sequence[ValidationReport]) -> str:
-    """CSV text: one row per trial, columns `CSV_FIRST`, then the task info keys, then the metrics."""
-    rows = [row for rep in reports for row in rep.rows()]
+    """CSV text: one row per trial, columns `CSV_FIRST` (`success`: true / false, beside `reason`), then the
+    task info keys, then the metrics."""
+    rows = [{**row, "success": "true" if row["reason"] == SUCCESS else "false"} for rep in reports for row in rep.rows()]
     keys: list[str] = list(CSV_FIRST)
     for row in rows:
         for k in row:

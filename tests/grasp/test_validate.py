@@ -88,7 +88,8 @@ def test_json_and_csv_hold_one_row_per_trial(tmp_path):
     assert back["trials"][0]["k"] == 0 and back["trials"][0]["scene"] == "two"
     rows = list(csv.DictReader(io.StringIO(results_csv([rep]))))
     assert len(rows) == 6 and rows[3]["reason"] == "initial_collision" and rows[3]["lift"] == ""
-    assert list(rows[0])[:5] == ["scene", "index", "reason", "target", "held"]
+    assert list(rows[0])[:6] == ["scene", "index", "success", "reason", "target", "held"]
+    assert [r["success"] for r in rows] == [("true" if r.success else "false") for r in rep.results]
     assert results_record([rep])["summary"]["reasons"][SUCCESS] == sum(r.success for r in rep.results)
 
 
