@@ -60,7 +60,8 @@ class WarmReport:
             if self.coacd_seconds > 0:
                 out.append(f"  CoACD: {self.coacd_seconds:.1f} s (a run with these settings no longer pays it)")
         else:
-            out.append("  nothing to do: the cache already holds everything these meshes need")
+            out.append("  nothing to do: the cache (or the tables shipped with the package) already holds everything "
+                       "these meshes need")
         out += [f"  note: {n}" for n in self.notes]
         return out
 
