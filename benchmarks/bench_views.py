@@ -1,8 +1,10 @@
 """Cost of issue 18's per-view outputs: per-scene seconds of a default `vanilla` scene with and without
 `output.views` (make + write, same scenes, same seeds, caches warmed by a first scene left out of the
-figures), and the added share. Single-threaded unless the environment says otherwise.
+figures), and the added share. Each scene is made `--repeats` times per setting, the settings interleaved,
+and the fastest kept (other processes on the machine only ever add time). Single-threaded unless the
+environment says otherwise.
 
-    python benchmarks/bench_views.py [--scenes 3] [--views frames,coco] [KEY=VALUE ...]
+    python benchmarks/bench_views.py [--scenes 4] [--repeats 2] [--views frames,bop,coco] [KEY=VALUE ...]
 """
 
 from __future__ import annotations
@@ -31,8 +33,9 @@ def per_scene(cfg, jobs, root: Path) -> list[tuple[float, dict[str, float]]]:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--scenes", type=int, default=3)
-    ap.add_argument("--views", default="frames,coco")
+    ap.add_argument("--scenes", type=int, default=4)
+    ap.add_argument("--repeats", type=int, default=2)
+    ap.add_argument("--views", default="frames,bop,coco")
     ap.add_argument("overrides", nargs="*")
     args = ap.parse_args()
     base = resolve_generate_config("vanilla", None, tuple(args.overrides))
@@ -40,9 +43,14 @@ def main() -> None:
     jobs = scene_jobs(args.scenes + 1, 0, base)
     with tempfile.TemporaryDirectory() as tmp:
         per_scene(base, jobs[:1], Path(tmp) / "warm")  # pool, caches, compiled kernels
-        rows = {}
-        for name, cfg in (("off", base), (args.views, more)):
-            rows[name] = per_scene(cfg, jobs[1:], Path(tmp) / name.replace(",", "_"))
+        rows: dict[str, list] = {"off": [], args.views: []}
+        for job in jobs[1:]:
+            runs: dict[str, list] = {"off": [], args.views: []}
+            for r in range(args.repeats):
+                for name, cfg in (("off", base), (args.views, more)):
+                    runs[name] += per_scene(cfg, [job], Path(tmp) / f"{name.replace(',', '_')}{r}")
+            for name in rows:
+                rows[name].append(min(runs[name], key=lambda row: row[0]))
     off = [t for t, _ in rows["off"]]
     on = [t for t, _ in rows[args.views]]
     print(f"{args.scenes} default vanilla scenes ({base.sensor.num_views} views, "
@@ -52,6 +60,8 @@ def main() -> None:
               f"views stage {sb.get('views', 0):.2f} s, write {sa['write']:.2f} -> {sb['write']:.2f} s)")
     m_off, m_on = statistics.mean(off), statistics.mean(on)
     print(f"mean: off {m_off:.2f} s, on {m_on:.2f} s, added {100 * (m_on - m_off) / m_off:.1f} % (limit 30 %)")
+    direct = statistics.mean(sb.get("views", 0) + sb["write"] - sa["write"] for (_, sa), (_, sb) in zip(rows["off"], rows[args.views], strict=True))
+    print(f"the views' own stages (views + extra write): {direct:.2f} s per scene = {100 * direct / m_off:.1f} % of off")
 
 
 if __name__ == "__main__":

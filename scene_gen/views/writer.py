@@ -88,9 +88,17 @@ def _fresh(final: Path) -> Path:
     return tmp
 
 
-def _commit(tmp: Path, final: Path, files: list[Path]) -> list[Path]:
-    os.replace(tmp, final)
-    return [final / f.relative_to(tmp) for f in files]
+def _folder(final: Path, write) -> list[Path]:
+    """Run `write(tmp) -> files` on a fresh temporary folder and rename it to `final`; on any error the
+    temporary is removed and `final` does not exist. Returns the files at their final paths."""
+    tmp = _fresh(final)
+    try:
+        files = write(tmp)
+        os.replace(tmp, final)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    return [final / Path(f).relative_to(tmp) for f in files]
 
 
 def write_scene_views(sv: SceneViews, scene: Scene, scene_index: int, split: str, root: Path, folder: str,
@@ -105,23 +113,21 @@ def write_scene_views(sv: SceneViews, scene: Scene, scene_index: int, split: str
     frames = None
     if "frames" in sv.formats:
         frames = vroot / "frames" / split / sid
-        tmp = _fresh(frames)
-        written += _commit(tmp, frames, write_scene_frames(tmp, sv.measured, sv.clean, scale))
+        written += _folder(frames, lambda tmp: write_scene_frames(tmp, sv.measured, sv.clean, scale))
         file_names = [f"frames/{split}/{sid}/color/{n}" for n in names]
     if "coco" in sv.formats:
         if "frames" not in sv.formats:
             final = vroot / "coco" / "images" / split / sid
-            tmp = _fresh(final)
-            files = [put(tmp / n, fast_png(v.color)) for n, v in zip(names, sv.measured, strict=True)]
-            written += _commit(tmp, final, files)
+            written += _folder(final, lambda tmp: [put(tmp / n, fast_png(v.color))
+                                                   for n, v in zip(names, sv.measured, strict=True)])
             file_names = [f"coco/images/{split}/{sid}/{n}" for n in names]
         part = vroot / "coco" / "parts" / split / f"{sid}.json"
         part.parent.mkdir(parents=True, exist_ok=True)
         written.append(write_json_atomic(part, scene_coco(scene, scene_index, sv.clean, sv.per_view, file_names)))
     if "bop" in sv.formats:
         final = scene_folder(vroot, split, scene_index)
-        tmp = _fresh(final)
-        written += _commit(tmp, final, write_scene_bop(tmp, scene, sv.clean, sv.measured, sv.per_view, scale, frames))
+        written += _folder(final, lambda tmp: write_scene_bop(tmp, scene, sv.clean, sv.measured, sv.per_view, scale,
+                                                              frames))
     out = {}
     for p in written:
         rel = Path(p).relative_to(root).as_posix()
