@@ -2,15 +2,20 @@
 
     tabletop grasp plan --scene DIR/idN [--instances PRED.npz] --out GRASPS.json [--save FILE.rrd]
     tabletop grasp validate --mesh FILE --grasps G.npy [--out R.json]          # M x 4 x 4, mesh frame
-    tabletop grasp validate --scene DIR/idN [--grasps G.json|G.npy] [--instances PRED.npz] [--out R.json]
-                            [--save FILE.rrd]
+    tabletop grasp validate --scene DIR/idN [--grasps G.json|G.npy|grasps.npz] [--instances PRED.npz]
+                            [--out R.json] [--save FILE.rrd]
     tabletop grasp validate --dataset DIR [--instances PRED_DIR] [--scenes N] [--classes graspable] [--out R.json]
 
 Grippers: the parametric parallel jaw (`--gripper-opt max_opening=0.1 force_limit=40 ...`) or any MJCF
 gripper through its spec file (`--gripper SPEC.yaml`, see scene_gen/grasping/mjcf_gripper.py). Planner and
 trial settings take KEY=VALUE overrides (`--planner antipodal=false`, `--trial lift_height=0.1
 sim.timestep=0.001`). Results: JSON (summary + one row per grasp) and CSV beside it; the summary table
-goes to stdout. Results are the same for any `--workers` and a given `--seed`.
+goes to stdout. Results are the same for any `--workers` and a given `--seed`. The results' `meta` records
+the gripper (name and spec hash), the trial settings, the seed and each object's mass and friction used.
+
+`--grasps` also takes a scene's stored labels (`sidecar/<variant>/idN/grasps.npz`, `generate grasps.enabled=true`):
+each grasp targets its stored instance, the trials use the stored trial seed (unless `--seed` is given) and the
+gripper must be the one that made them (same spec hash), so the stored outcomes are reproduced.
 
 With `--dataset` and `--instances PRED_DIR`, every object is grasped from the predicted segment that
 covers it best (point IoU >= 0.25; one segment serves one object), so the lifted share measures what a
@@ -48,8 +53,12 @@ def _planner(args):
     from scene_gen.grasping.planner import PlannerSettings
     from toolkit.config import load_config
 
-    over = list(args.planner) + [f"seed={args.seed}"]
+    over = list(args.planner) + [f"seed={_seed(args)}"]
     return load_config(PlannerSettings, overrides=over)
+
+
+def _seed(args, default: int = 0) -> int:
+    return default if args.seed is None else args.seed
 
 
 def _trial(args):
@@ -185,13 +194,23 @@ def _run_plan(args: argparse.Namespace) -> int:
 
 
 def read_grasps(path: str | Path):
-    """Grasps from a file: (M, 4, 4) poses (.npy) -> (poses, None); a plan .json -> (poses, instance ids)."""
+    """Grasps from a file: (M, 4, 4) poses (.npy) -> (poses, None); a plan .json or a scene's grasps.npz
+    (`scene_gen.grasping.labels`) -> (poses, instance ids)."""
     import numpy as np
 
     from scene_gen.grasping.frames import check_grasp_poses
     from toolkit.errors import FormatError
 
     path = Path(path)
+    if path.suffix.lower() == ".npz":
+        from scene_gen.grasping.labels import read_scene_grasps
+
+        arrays = read_scene_grasps(path)
+        try:
+            poses = check_grasp_poses(np.asarray(arrays["pose"], np.float64), f"{path}: field 'pose'")
+        except Exception as exc:
+            raise FormatError(str(exc)) from exc
+        return poses, [int(i) for i in arrays["instance"]]
     if path.suffix.lower() == ".npy":
         try:
             arr = np.load(path, allow_pickle=False)
@@ -216,7 +235,7 @@ def read_grasps(path: str | Path):
         if not poses:
             raise FormatError(f"{path}: the plan holds no grasps")
         return check_grasp_poses(np.asarray(poses, np.float64), str(path)), ids
-    raise FormatError(f"{path}: grasps must be a .npy (M x 4 x 4 poses) or a plan .json")
+    raise FormatError(f"{path}: grasps must be a .npy (M x 4 x 4 poses), a plan .json or a scene's grasps.npz")
 
 
 def _print_report(record: dict, seconds: float, n: int, workers: int) -> None:
@@ -259,7 +278,10 @@ def _run_validate(args: argparse.Namespace) -> int:
     out = _out_paths(args.out) if args.out else None
     gripper, geometry = _gripper(args)
     trial = _trial(args)
-    meta = {"gripper": gripper.name, "seed": args.seed, "trial": _config(trial)}
+    from scene_gen.grasping.labels import gripper_hash
+
+    seed = _seed(args)
+    meta = {"gripper": gripper.name, "gripper_hash": gripper_hash(gripper), "seed": seed, "trial": _config(trial)}
     t0 = time.perf_counter()
     if args.dataset:
         return _run_dataset(args, gripper, geometry, trial, out, meta)
@@ -276,7 +298,7 @@ def _run_validate(args: argparse.Namespace) -> int:
             meta["trial"] = _config(trial)
         tasks = [GraspTask(index=i, pose=T_world_mesh @ P, target=0, info={"class": world.objects[0].label or "mesh"})
                  for i, P in enumerate(poses)]
-        job = ValidationJob(world=world, gripper=gripper, tasks=tuple(tasks), settings=trial, seed=args.seed,
+        job = ValidationJob(world=world, gripper=gripper, tasks=tuple(tasks), settings=trial, seed=seed,
                             geometry=geometry)
         meta.update({"mesh": str(args.mesh), "T_world_from_mesh": np.round(T_world_mesh, 9).tolist()})
     else:
@@ -287,6 +309,9 @@ def _run_validate(args: argparse.Namespace) -> int:
         sw = load_scene_world(files)
         if args.grasps:
             poses, ids = read_grasps(args.grasps)
+            if Path(args.grasps).suffix.lower() == ".npz":
+                seed = _stored_labels_seed(args, meta["gripper_hash"])
+                meta["seed"] = seed
             tasks = []
             for i, P in enumerate(poses):
                 iid = ids[i] if ids else None
@@ -298,9 +323,11 @@ def _run_validate(args: argparse.Namespace) -> int:
                 raise ConfigError(f"--top must be >= 1, got {args.top}")
             planned = plan_scene_files(files, geometry, _planner(args), instances=args.instances, world=sw)
             tasks = tasks_from_plans(planned, top=args.top)
-        job = ValidationJob(world=sw.world, gripper=gripper, tasks=tuple(tasks), settings=trial, seed=args.seed,
+        job = ValidationJob(world=sw.world, gripper=gripper, tasks=tuple(tasks), settings=trial, seed=seed,
                             geometry=geometry)
         meta.update({"scene": files.scene_id, "convex_fallback": list(sw.convex_fallback)})
+    meta["objects"] = [{"name": o.name, "instance": o.instance_id, "class": o.label, "mass": o.mass,
+                        "friction": o.friction} for o in job.world.objects]
     report = validate(job, args.workers)
     record = results_record([report], meta)
     objects = None
@@ -334,6 +361,21 @@ def _run_validate(args: argparse.Namespace) -> int:
 
         print(f"{files.scene_id}: {object_headline(objects)} (an object without a grasp counts as not lifted)")
     return 0
+
+
+def _stored_labels_seed(args, current_hash: str) -> int:
+    """The trial seed of a scene's stored grasps.npz (or --seed); ConfigError when another gripper made them."""
+    from scene_gen.grasping.labels import read_scene_grasps, scalar
+    from toolkit.errors import ConfigError
+
+    z = read_scene_grasps(args.grasps)
+    stored_hash = str(scalar(z["gripper_hash"]))
+    stored_seed = int(scalar(z["trial_seed"])) if "trial_seed" in z else 0
+    stored_name = str(scalar(z["gripper"])) if "gripper" in z else "?"
+    if stored_hash != current_hash:
+        raise ConfigError(f"{args.grasps}: field 'gripper_hash' says gripper {stored_name!r} ({stored_hash[:12]}) made "
+                          f"these grasps, but this run uses another one ({current_hash[:12]}); pass the same --gripper")
+    return _seed(args, stored_seed)
 
 
 def _grasp_png(path: str, files, instances, report, geometry) -> None:
@@ -386,7 +428,7 @@ def _run_dataset(args, gripper, geometry, trial, out, meta) -> int:
         classes = tuple(c.strip() for c in args.classes.split(",") if c.strip())
         if not classes:
             raise ConfigError("--classes must be graspable, all, or a comma-separated list of class names")
-    ev = evaluate_scenes(refs, gripper, geometry, _planner(args), trial, workers=args.workers, seed=args.seed,
+    ev = evaluate_scenes(refs, gripper, geometry, _planner(args), trial, workers=args.workers, seed=_seed(args),
                          classes=classes, predictions=args.instances)
     print(ev.table("class"))
     print()
@@ -423,7 +465,8 @@ def _common(p: argparse.ArgumentParser) -> None:
     p.add_argument("--gripper-opt", nargs="*", default=[], metavar="KEY=VALUE",
                    help="fields of the parametric gripper (max_opening=0.08 force_limit=70 ...)")
     p.add_argument("--planner", nargs="*", default=[], metavar="KEY=VALUE", help="planner settings (PlannerSettings)")
-    p.add_argument("--seed", type=int, default=0, help="seed of the antipodal sampling and the trial noise (default 0)")
+    p.add_argument("--seed", type=int, default=None,
+                   help="seed of the antipodal sampling and the trial noise (default 0; a grasps.npz: its trial seed)")
 
 
 def register_grasp(sub: argparse._SubParsersAction) -> None:
@@ -446,7 +489,8 @@ def register_grasp(sub: argparse._SubParsersAction) -> None:
     va.add_argument("--mesh", default=None, help="a single mesh file (any format trimesh reads)")
     va.add_argument("--scene", default=None, help="DIR/idN (DIR a dataset root), a sidecar folder or a scene.npz")
     va.add_argument("--dataset", default=None, help="a dataset root: plan and validate the best grasp per object")
-    va.add_argument("--grasps", default=None, help="M x 4 x 4 poses (.npy; mesh frame with --mesh) or a plan .json")
+    va.add_argument("--grasps", default=None, help="M x 4 x 4 poses (.npy; mesh frame with --mesh), a plan .json, "
+                    "or a scene's grasps.npz (stored labels: replayed with their trial seed)")
     va.add_argument("--instances", default=None, help="predicted instances to plan from: a .npz with --scene (no "
                     "--grasps), or with --dataset a `tabletop segment` output folder (<scene>.npz per scene)")
     va.add_argument("--top", type=int, default=1, help="planned grasps validated per object (default 1)")

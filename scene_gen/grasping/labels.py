@@ -367,6 +367,11 @@ def write_scene_grasps(grasps: SceneGrasps, folder: str | Path) -> dict[str, Pat
     return {"grasps": npz, "grasps_csv": text}
 
 
+def scalar(a: np.ndarray):
+    """The one value of a stored scalar (npz writers may store a 0-d array as shape (1,))."""
+    return np.asarray(a).reshape(-1)[0].item()
+
+
 REQUIRED = ("pose", "instance", "success", "reason", "reason_names", "contact_indices", "contact_offsets",
             "gripper_hash")
 
@@ -379,8 +384,8 @@ def read_scene_grasps(path: str | Path) -> dict[str, np.ndarray]:
             arrays = {k: z[k] for k in z.files}
     except (OSError, ValueError) as exc:
         raise FormatError(f"{path}: cannot read grasps ({exc})") from exc
-    if str(arrays.get("format", "")) != GRASPS_FORMAT:
-        raise FormatError(f"{path}: field 'format' must be {GRASPS_FORMAT!r}, got {arrays.get('format')!r}")
+    if "format" not in arrays or np.asarray(arrays["format"]).size != 1 or scalar(arrays["format"]) != GRASPS_FORMAT:
+        raise FormatError(f"{path}: field 'format' must be {GRASPS_FORMAT!r}")
     for key in REQUIRED:
         if key not in arrays:
             raise FormatError(f"{path}: missing field {key!r}")
@@ -399,5 +404,5 @@ def read_scene_grasps(path: str | Path) -> dict[str, np.ndarray]:
 
 
 __all__ = ["GRASPS_CSV", "GRASPS_NPZ", "LABEL_SOURCES", "LabelSettings", "SceneGrasps", "between_pads", "grasps_csv",
-           "gripper_hash", "gripper_of", "label_scene", "label_scene_for_run", "label_settings_of", "read_scene_grasps", "sample_surface", "vgn_quaternion",
+           "gripper_hash", "gripper_of", "label_scene", "label_scene_for_run", "label_settings_of", "read_scene_grasps", "sample_surface", "scalar", "vgn_quaternion",
            "write_scene_grasps"]
