@@ -13,19 +13,22 @@ Levelling (`frame_points`): the frame's camera is the trajectory (pose = identit
 `loaders.rgbd.level.find_level` moves the cloud to z up with the lowest support surface (the floor when
 visible, else the table top) at `plane_height`, as `tabletop fuse` does; the cue for one camera is
 "pitch 45" (between its up and minus-viewing axes, within 45 degrees of the truth at any downward pitch).
+One change for single frames (`level_frame`): when several support surfaces are seen, the tilt comes
+from the LARGEST one (refitted on the full cloud) and only the height from the lowest: a frame often sees
+a small, far, noisy strip of floor beside a large table top, whose normal is better by degrees.
 """
 
 from __future__ import annotations
 
 import os
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
 
 from loaders.rgbd.images import decode_depth, image_size, read_color, read_depth_png
 from loaders.rgbd.intrinsics import find_intrinsics_file, load_json, number, parse_intrinsics, resolve_intrinsics
-from loaders.rgbd.level import Level, LevelSettings, apply_level, find_level
+from loaders.rgbd.level import Level, LevelSettings, apply_level, find_level, fit_plane, smallest_rotation
 from toolkit.contracts import CameraIntrinsics
 from toolkit.errors import ContractError, FormatError
 
@@ -129,11 +132,13 @@ def read_frame(color: str | os.PathLike[str], depth: str | os.PathLike[str], int
     return RGBDFrame(rgb, decode_depth(raw, scale), k, str(color))
 
 
-def frame_folder_pairs(folder: str | os.PathLike[str]) -> tuple[list[tuple[str, Path, Path]], Path]:
+def frame_folder_pairs(folder: str | os.PathLike[str], need_intrinsics: bool = True
+                       ) -> tuple[list[tuple[str, Path, Path]], Path | None]:
     """([(stem, colour path, depth path)] sorted by stem, the intrinsics JSON) of a frame folder.
 
     FormatError naming the folder when color/ or depth/ is missing, a colour image has no depth image of
-    the same stem (or the reverse), the folder holds no frame, or no intrinsics JSON is found."""
+    the same stem (or the reverse), the folder holds no frame, or (`need_intrinsics`) no intrinsics JSON is
+    found; without `need_intrinsics` the JSON is None (the caller has its own)."""
     root = Path(folder)
     dirs = {name: root / name for name in ("color", "depth")}
     for name, d in dirs.items():
@@ -148,6 +153,8 @@ def frame_folder_pairs(folder: str | os.PathLike[str]) -> tuple[list[tuple[str, 
                           "the same name in color/ and depth/")
     if not depth_png:
         raise FormatError(f"{root}: color/ and depth/ hold no images")
+    if not need_intrinsics:
+        return [(s, images["color"][s], depth_png[s]) for s in sorted(depth_png)], None
     path, _ = find_intrinsics_file(root)
     if path is None:
         raise FormatError(f"{root}: no intrinsics JSON (camera_intrinsic.json or one *.json with fx, fy, cx, cy)")
@@ -170,10 +177,36 @@ def frame_points(frame: RGBDFrame, level: bool = True, settings: LevelSettings |
     color = frame.color.reshape(-1, 3)[pixel]
     T, lev = np.eye(4), None
     if level:
-        lev = find_level(xyz, np.eye(4)[None], settings or LevelSettings())
+        lev = level_frame(xyz, settings or LevelSettings())
         T = lev.T_world_from_trajectory
         xyz, _ = apply_level(T, xyz)
     return FramePoints(xyz.astype(np.float32), color, pixel, (frame.intrinsics.height, frame.intrinsics.width), T, lev)
+
+
+def level_frame(xyz: np.ndarray, settings: LevelSettings = LevelSettings()) -> Level:
+    """The levelling of one frame's (N, 3) camera-frame points (module docstring); LevelError without a
+    support plane. `Level.T_world_from_trajectory` is T_world_from_camera."""
+    s = settings
+    xyz = np.asarray(xyz, np.float64)
+    lev = find_level(xyz, np.eye(4)[None], s)
+    biggest = max(lev.planes, key=lambda p: p.points)
+    if len(lev.planes) < 2 or biggest is lev.planes[0]:
+        return lev
+    n, d = biggest.normal, biggest.d
+    for _ in range(2):  # refit the largest plane on the full-resolution cloud
+        mask = np.abs(xyz @ n + d) < s.distance
+        if mask.sum() < 3:
+            return lev
+        n, d = fit_plane(xyz[mask])
+        if d < 0:  # the normal towards the camera (at the origin: n . 0 + d > 0)
+            n, d = -n, -d
+    low = lev.plane  # the lowest surface refitted by find_level: its inliers give the height
+    floor = np.abs(xyz @ low.normal + low.d) < s.distance
+    h = float(np.median(xyz[floor] @ n)) if floor.any() else float(-low.d)
+    T = np.eye(4)
+    T[:3, :3] = smallest_rotation(n)
+    T[2, 3] = s.plane_height - h
+    return replace(lev, T_world_from_trajectory=T)
 
 
 def mask_image(points: FramePoints, values: np.ndarray, fill: int = 0) -> np.ndarray:

@@ -4,7 +4,11 @@ INPUT: TO-Scene .npz files, Pointcept scene folders, or folders searched recursi
 (files inside `meta_data/` and `sidecar/` folders are skipped). For each scene `<name>` the command
 writes `DIR/<name>.npz` in the prediction format of `training.evaluation.predictions` (raw ids, full
 resolution), which `tabletop evaluate --pred DIR --gt ...` reads, and finally `DIR/segment.json`
-(settings and per-scene counts). `--save FILE.rrd` also records every scene's cloud for rerun: its
+(settings and per-scene counts).
+Single RGB-D frames (a folder with color/, depth/ and an intrinsics JSON, or `--color F --depth F
+--intrinsics F`) are back-projected, levelled as `fuse` levels and written as `DIR/<name>.npz` (with the
+points' `xyz` and `pixel`) plus a 16-bit instance mask `DIR/<name>_instances.png` (`training.inference.frames`).
+`--model geometric` is the non-learned baseline (`training.baselines.geometric`). `--save FILE.rrd` also records every scene's cloud for rerun: its
 colours, the predicted classes and the predicted instances (`world/<name>/prediction/{rgb,class,instance}`).
 """
 
@@ -78,20 +82,65 @@ def _segment_one(seg, name: str, path: Path, out: Path, rec, detail) -> dict:
             "instances": len(pred.scores)}
 
 
-def run_segment(args: argparse.Namespace) -> int:
-    from toolkit.progress import progress, progress_mode, resolve_mode, say
-    from training.inference.segment import Segmenter
+def _segment_frame(seg, name: str, item, out: Path, level, rec, detail) -> dict:
+    """Predict one RGB-D frame, write `out/<name>.npz` and `out/<name>_instances.png`; its run record."""
+    from training.inference.frames import load_frame_points, predict_points, write_frame_outputs
 
-    if not 0.0 <= args.nms_iou <= 1.0:
-        raise ConfigError(f"--nms-iou must be in [0, 1], got {args.nms_iou}")
-    if args.min_points is not None and args.min_points < 1:
-        raise ConfigError(f"--min-points must be >= 1, got {args.min_points}")
-    scenes, renamed = output_names(scene_inputs(args.inputs))
-    out = ensure_writable_dir(args.out)
-    for source, name in renamed.items():
-        print(f"segment: {show(source)}: its name cannot be a file name; written as {name}.npz", file=sys.stderr)
+    t0 = time.perf_counter()
+    _, points = load_frame_points(item, level)
+    pred = predict_points(seg, points)
+    check_inside(out, out / f"{name}_instances.png")
+    npz, png = write_frame_outputs(out, name, points, pred)
+    if rec is not None:
+        from toolkit.vis.rerun_log import log_labelled_cloud
+
+        log_labelled_cloud(rec, f"world/{name}/prediction", points.xyz, color=points.color, semantic=pred.semantic,
+                           instance=pred.instance, instance_names={k + 1: "object" for k in range(len(pred.scores))})
+    detail(f"{name}: frame of {len(points.xyz)} points, {len(pred.scores)} instances, {time.perf_counter() - t0:.2f} s")
+    lev = points.level
+    return {"name": name, "source": str(item.color), "frame": True, "depth": str(item.depth),
+            "intrinsics": str(item.intrinsics), "points": len(points.xyz), "voxels": pred.num_voxels,
+            "instances": len(pred.scores), "mask": png.name,
+            "T_world_from_camera": np.asarray(points.T_world_from_camera).tolist(),
+            "level_planes": None if lev is None else len(lev.planes)}
+
+
+def frame_inputs(args: argparse.Namespace) -> tuple[list[str], list]:
+    """(the scene inputs, the FrameInputs) of the command line: folders with color/ and depth/ are frame
+    folders; --color/--depth/--intrinsics name one more frame."""
+    from loaders.rgbd.frame import is_frame_folder
+    from training.inference.frames import FrameInput, folder_frames
+
+    trio = (args.color, args.depth, args.intrinsics)
+    frames, scenes = [], []
+    for text in args.inputs:
+        if is_frame_folder(text):
+            frames += folder_frames(text, args.depth_scale, args.intrinsics)
+        else:
+            scenes.append(text)
+    if any(t is not None for t in trio[:2]):
+        if not all(t is not None for t in trio):
+            raise ConfigError("--color, --depth and --intrinsics go together (one RGB-D frame)")
+        frames.append(FrameInput(Path(args.color).stem, Path(args.color), Path(args.depth), args.intrinsics,
+                                 args.depth_scale))
+    elif args.intrinsics is not None and not frames:
+        raise ConfigError("--intrinsics is for RGB-D frames: give --color and --depth, or a frame folder")
+    if args.depth_scale is not None and not args.depth_scale > 0:
+        raise ConfigError(f"--depth-scale must be > 0 (depth units per metre), got {args.depth_scale}")
+    if not scenes and not frames:
+        raise ConfigError("nothing to segment: give INPUT scenes or folders, or --color/--depth/--intrinsics")
+    return scenes, frames
+
+
+def _segmenter(args: argparse.Namespace):
+    """(the segmenter of --model, its instance settings or None for the geometric baseline)."""
+    from training.inference.segment import Segmenter
     from training.models_zoo import resolve_model
 
+    if str(args.model) == GEOMETRIC:
+        from training.baselines.geometric import GeometricSegmenter
+
+        return GeometricSegmenter(), None
     seg = Segmenter.from_checkpoint(resolve_model(args.model), device=args.device, scorenet=args.scorenet)
     # the defaults scaled to the model's voxel size, then what the command line sets
     cfg = seg.instances
@@ -100,7 +149,31 @@ def run_segment(args: argparse.Namespace) -> int:
     if args.min_points is not None:
         cfg = dataclasses.replace(cfg, min_points=args.min_points,
                                   clustering=dataclasses.replace(cfg.clustering, min_points=args.min_points))
-    seg = dataclasses.replace(seg, instances=cfg)
+    return dataclasses.replace(seg, instances=cfg), cfg
+
+
+#: `--model geometric`: the support-plane + Euclidean-clustering baseline, no checkpoint.
+GEOMETRIC = "geometric"
+
+
+def run_segment(args: argparse.Namespace) -> int:
+    from loaders.rgbd.level import LevelSettings
+    from toolkit.progress import progress, progress_mode, resolve_mode, say
+
+    if not 0.0 <= args.nms_iou <= 1.0:
+        raise ConfigError(f"--nms-iou must be in [0, 1], got {args.nms_iou}")
+    if args.min_points is not None and args.min_points < 1:
+        raise ConfigError(f"--min-points must be >= 1, got {args.min_points}")
+    scene_args, frames = frame_inputs(args)
+    items = [("scene", name, path) for name, path in (scene_inputs(scene_args) if scene_args else [])]
+    items += [("frame", f.name, f) for f in frames]
+    named, renamed = output_names([(name, Path(f.color) if kind == "frame" else f) for kind, name, f in items])
+    items = [(kind, name, f) for (kind, _, f), (name, _) in zip(items, named, strict=True)]
+    out = ensure_writable_dir(args.out)
+    for source, name in renamed.items():
+        print(f"segment: {show(source)}: its name cannot be a file name; written as {name}.npz", file=sys.stderr)
+    seg, cfg = _segmenter(args)
+    level = None if args.no_level else LevelSettings(plane_height=args.plane_height)
     with contextlib.ExitStack() as stack:
         rec = None
         if args.save:
@@ -112,11 +185,14 @@ def run_segment(args: argparse.Namespace) -> int:
         # one line per scene unless quiet; on a terminal the bar shows the scene instead
         bar_mode = resolve_mode(mode) == "bar"
         records = []
-        with progress(total=len(scenes), desc="segment", unit="scene", mode=mode, min_total=2) as bar:
-            for name, path in scenes:
+        detail = (lambda text: None) if bar_mode or args.quiet else (lambda text: print(text, file=sys.stderr))
+        with progress(total=len(items), desc="segment", unit="scene", mode=mode, min_total=2) as bar:
+            for kind, name, item in items:
                 bar.set_postfix_str(name)
-                records.append(_segment_one(seg, name, path, out, rec, detail=(
-                    (lambda text: None) if bar_mode or args.quiet else (lambda text: print(text, file=sys.stderr)))))
+                if kind == "frame":
+                    records.append(_segment_frame(seg, name, item, out, level, rec, detail))
+                else:
+                    records.append(_segment_one(seg, name, item, out, rec, detail))
                 bar.update(1)
     write_json_atomic(
         out / "segment.json",
@@ -125,12 +201,13 @@ def run_segment(args: argparse.Namespace) -> int:
             "version": 1,
             "model": str(args.model),
             "scorenet": None if args.scorenet is None else str(args.scorenet),
-            "label_map": seg.label_map.name,
-            "voxel_size": seg.voxel_size,
-            "method": args.method,
+            "label_map": "objects" if cfg is None else seg.label_map.name,
+            "voxel_size": seg.settings.voxel if cfg is None else seg.voxel_size,
+            "method": GEOMETRIC if cfg is None else args.method,
             "nms_iou": args.nms_iou,
-            "min_points": cfg.min_points,
-            "clustering": config_to_dict(cfg.clustering),
+            "min_points": seg.settings.min_points if cfg is None else cfg.min_points,
+            "clustering": config_to_dict(seg.settings if cfg is None else cfg.clustering),
+            "level": None if level is None else config_to_dict(level),
             "scenes": records,
             "renamed": renamed,
             "recording": None if args.save is None else str(args.save),
@@ -151,10 +228,21 @@ def register_segment(sub: argparse._SubParsersAction) -> None:
         ),
     )
     p.add_argument(
-        "inputs", nargs="+", metavar="INPUT", help=".npz scenes, Pointcept scene folders or folders of them"
+        "inputs", nargs="*", metavar="INPUT", help=".npz scenes, Pointcept scene folders or folders of them, or RGB-D "
+        "frame folders (color/, depth/ paired by file name, and an intrinsics JSON)"
     )
-    p.add_argument("--model", required=True, help="training checkpoint (checkpoints/best.pt or last.pt) or the name of a shipped "
-                   "model (`default`: see training/models_zoo/default.md)")
+    p.add_argument("--model", required=True, help="training checkpoint (checkpoints/best.pt or last.pt), the name of a "
+                   "shipped model (`default`, `objects`: see training/models_zoo/*.md), or `geometric` (support-plane "
+                   "removal + Euclidean clustering, no learning)")
+    p.add_argument("--color", default=None, metavar="F", help="one RGB-D frame: its 8-bit colour image")
+    p.add_argument("--depth", default=None, metavar="F", help="its 16-bit depth PNG (0 = no measurement)")
+    p.add_argument("--intrinsics", default=None, metavar="F", help="its intrinsics JSON ({fx, fy, cx, cy[, width, "
+                   "height][, depth_scale]} or Open3D's); for frame folders, overrides their JSON")
+    p.add_argument("--depth-scale", type=float, default=None, metavar="S", help="depth units per metre (default: "
+                   "the intrinsics JSON's depth_scale, else 1000)")
+    p.add_argument("--plane-height", type=float, default=0.0, metavar="M", help="frames: the height the lowest "
+                   "support surface (the floor when seen, else the table top) is levelled to (default 0)")
+    p.add_argument("--no-level", action="store_true", help="frames: keep the camera frame (no levelling)")
     p.add_argument("--out", required=True, help="output folder for <scene>.npz predictions")
     p.add_argument(
         "--scorenet", default=None, help="ScoreNet file (save_scorenet); default: mean class confidence"

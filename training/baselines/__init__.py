@@ -1,0 +1,1 @@
+"""Non-learned baselines (`geometric`: support-plane removal + Euclidean clustering)."""
