@@ -36,8 +36,17 @@ class GripperModel:
         ctrl_open / ctrl_close: its control values for fully open and fully closed.
         pad_geoms: the geoms that touch a grasped object (at least one on each side of the closing axis).
         T_root_from_grasp: (4, 4) pose of our grasp frame in the root body's frame (metres).
-        force_limit: if set, the actuator's force range becomes [-force_limit, force_limit] (N).
+        force_limit: if set, the actuator's force range becomes [-force_limit, force_limit] (N, in the
+            actuator's own units: a tendon or gear scales it at the pads).
         pad_friction: if set, the pads' sliding friction coefficient (else the XML's).
+        servo_kp: if set and the actuator is a position servo (affine bias -kp * length), its stiffness
+            becomes this (gain scaled alike, so each control value keeps its target); a weak servo then
+            saturates at `force_limit` instead of squeezing with kp x (remaining error).
+        squeeze_force: the pad force (N per side) `force_limit` and `servo_kp` were chosen for, if any
+            (the spec file's `squeeze_force`; `measure_gripper` reports what it measures).
+
+    Geoms without a name get "geom<k>" (k: their index in the file) in every spec made from the
+    XML (`parse_gripper_xml`), so unnamed geoms (Menagerie's) can be pads.
     """
 
     name: str
@@ -51,6 +60,8 @@ class GripperModel:
     assets: tuple[tuple[str, bytes], ...] = ()
     force_limit: float | None = None
     pad_friction: float | None = None
+    servo_kp: float | None = None
+    squeeze_force: float | None = None
 
     def __post_init__(self) -> None:
         T = np.asarray(self.T_root_from_grasp, np.float64)
@@ -70,13 +81,7 @@ class GripperModel:
     def spec(self):
         """A fresh `mujoco.MjSpec` of the gripper alone (force limit and pad friction applied; the pads get
         priority >= 1 and condim >= 4, so their friction and torsional friction govern their contacts)."""
-        import mujoco
-
-        try:
-            spec = mujoco.MjSpec.from_string(self.xml, assets=dict(self.assets)) if self.assets else \
-                mujoco.MjSpec.from_string(self.xml)
-        except Exception as exc:  # MuJoCo raises ValueError with its parser's message
-            raise ContractError(f"gripper {self.name!r}: MuJoCo cannot read its MJCF: {exc}") from exc
+        spec = parse_gripper_xml(self.xml, dict(self.assets), self.name)
         if spec.body(self.root_body) is None:
             raise ContractError(f"gripper {self.name!r}: no body named {self.root_body!r}")
         act = spec.actuator(self.actuator)
@@ -85,6 +90,13 @@ class GripperModel:
         if self.force_limit is not None:
             act.forcelimited = 1
             act.forcerange = [-self.force_limit, self.force_limit]
+        if self.servo_kp is not None:
+            kp_old = -float(act.biasprm[1])
+            if not kp_old > 0:
+                raise ContractError(f"gripper {self.name!r}: actuator {self.actuator!r} is not a position servo "
+                                    "(bias -kp x length), so its stiffness cannot be set")
+            act.gainprm[0] = float(act.gainprm[0]) * self.servo_kp / kp_old
+            act.biasprm[1] = -self.servo_kp
         for g in self.pad_geoms:
             geom = spec.geom(g)
             if geom is None:
@@ -96,6 +108,42 @@ class GripperModel:
                 fr = list(geom.friction)
                 geom.friction = [self.pad_friction, fr[1], fr[2]]
         return spec
+
+
+def _log_mujoco_warning(msg: str) -> None:
+    import logging
+
+    logging.getLogger("mujoco").warning("MuJoCo: %s", msg)
+
+
+def keep_mujoco_log_out_of_cwd() -> None:
+    """Route MuJoCo's warnings to the Python logger "mujoco" instead of its default handler, which
+    prints them and appends them to MUJOCO_LOG.TXT in the working directory. Installed only where no
+    handler is set (a user's own handler is kept); idempotent."""
+    import mujoco
+
+    if mujoco.get_mju_user_warning() is None:
+        mujoco.set_mju_user_warning(_log_mujoco_warning)
+
+
+def parse_gripper_xml(xml: str, assets: dict[str, bytes] | None = None, name: str = "gripper"):
+    """A `mujoco.MjSpec` of gripper MJCF text (mesh/texture bytes from `assets`), unnamed geoms named.
+
+    Every geom without a name gets "geom<k>" (k: its index among the spec's geoms, i.e. file order),
+    unless that name is taken; the same XML always gives the same names.
+    """
+    import mujoco
+
+    keep_mujoco_log_out_of_cwd()
+    try:
+        spec = mujoco.MjSpec.from_string(xml, assets=dict(assets)) if assets else mujoco.MjSpec.from_string(xml)
+    except Exception as exc:  # MuJoCo raises ValueError with its parser's message
+        raise ContractError(f"gripper {name!r}: MuJoCo cannot read its MJCF: {exc}") from exc
+    taken = {g.name for g in spec.geoms if g.name}
+    for k, g in enumerate(spec.geoms):
+        if not g.name and f"geom{k}" not in taken:
+            g.name = f"geom{k}"
+    return spec
 
 
 @dataclass(frozen=True)
@@ -239,6 +287,9 @@ class GripperGeometry:
         centre_gap_open / centre_gap_closed: distance along x between the mean centres of the left and the
             right pads, open and closed on nothing (m); a trial measures its gap the same way.
         names: geom names of `boxes`.
+        squeeze: measured pad force (N): the mean over the two fingers of the summed contact normal
+            forces on a fixed probe block half as wide as the opening, closed on with `ctrl_close`.
+        actuator_length: the grip actuator's length (its transmission's units), open and closed on nothing.
     """
 
     boxes: np.ndarray
@@ -253,6 +304,8 @@ class GripperGeometry:
     centre_gap_open: float = 0.0
     centre_gap_closed: float = 0.0
     names: tuple[str, ...] = field(default=())
+    squeeze: float = float("nan")
+    actuator_length: tuple[float, float] = (float("nan"), float("nan"))
 
     @property
     def radius(self) -> float:
@@ -324,11 +377,10 @@ def measure_gripper(gripper: GripperModel) -> GripperGeometry:
     names = tuple(model.geom(g).name or f"geom{g}" for g in geoms)
     pad_boxes = _geom_boxes_in(model, data, frame, pad_ids)
     opening, pad_x = _gap(pad_boxes, gripper.name, "open")
-    ylo, yhi = float(pad_boxes[:, 0, 1].max()), float(pad_boxes[:, 1, 1].min())
-    zlo, zhi = float(pad_boxes[:, 0, 2].max()), float(pad_boxes[:, 1, 2].min())
-    if ylo >= yhi or zlo >= zhi:
-        raise ContractError(f"gripper {gripper.name!r}: its pads do not face each other across the grasp frame's x axis")
+    (ylo, yhi), (zlo, zhi) = pad_region(pad_boxes, gripper.name)
+    len_open = float(data.actuator_length[act])
     _run_to_rest(model, data, act, gripper.ctrl_close)
+    len_closed = float(data.actuator_length[act])
     closed, _ = _gap(_geom_boxes_in(model, data, frame, pad_ids), gripper.name, "closed", allow_overlap=True)
     centre_closed = _centre_gap(data, frame, pad_ids)
     if closed >= opening - 1e-4:
@@ -337,7 +389,82 @@ def measure_gripper(gripper: GripperModel) -> GripperGeometry:
     mass = float(model.body_subtreemass[root])
     return GripperGeometry(boxes=boxes, kinds=kinds, opening=opening, closed_gap=max(closed, 0.0),
                            pad_y=(ylo, yhi), pad_z=(zlo, zhi), pad_x=pad_x, mass=mass, open_joints=open_joints,
-                           centre_gap_open=centre_open, centre_gap_closed=centre_closed, names=names)
+                           centre_gap_open=centre_open, centre_gap_closed=centre_closed, names=names,
+                           squeeze=measure_squeeze(gripper, opening, (ylo, yhi), (zlo, zhi)),
+                           actuator_length=(len_open, len_closed))
+
+
+def pad_region(pad_boxes: np.ndarray, name: str = "gripper") -> tuple[tuple[float, float], tuple[float, float]]:
+    """((y_min, y_max), (z_min, z_max)) of the pads' common contact area, grasp frame, metres.
+
+    `pad_boxes` (K, 2, 3): the pads' boxes with the gripper open. Per finger (side of the closing axis)
+    the region is the union (bounding range) of its pads, so pads stacked along the approach axis or
+    side by side make one pad; the two fingers' regions are then intersected.
+    """
+    left = pad_boxes[pad_boxes.mean(axis=1)[:, 0] > 0]
+    right = pad_boxes[pad_boxes.mean(axis=1)[:, 0] <= 0]
+    if not len(left) or not len(right):
+        raise ContractError(f"gripper {name!r}: its pads must lie on both sides of the grasp frame's x axis")
+    lo = np.maximum(left[:, 0].min(axis=0), right[:, 0].min(axis=0))
+    hi = np.minimum(left[:, 1].max(axis=0), right[:, 1].max(axis=0))
+    if lo[1] >= hi[1] or lo[2] >= hi[2]:
+        raise ContractError(f"gripper {name!r}: its fingers' pads do not face each other across the grasp frame's x "
+                            f"axis (y overlap {hi[1] - lo[1]:.4f} m, z overlap {hi[2] - lo[2]:.4f} m)")
+    return (float(lo[1]), float(hi[1])), (float(lo[2]), float(hi[2]))
+
+
+def measure_squeeze(gripper: GripperModel, opening: float, pad_y: tuple[float, float],
+                    pad_z: tuple[float, float], hold_time: float = 0.5, ramp_time: float = 0.3) -> float:
+    """Pad force (N): the gripper (fixed, no gravity) closes with `ctrl_close` on a fixed block of width
+    opening / 2 at its TCP (the control ramped from open to closed over `ramp_time` s, as a trial
+    closes); the mean over both fingers of the summed contact normal forces on the block,
+    after `hold_time` seconds at rest. Only the pads touch the block."""
+    import mujoco
+
+    spec = gripper.spec()
+    spec.option.gravity = [0, 0, 0]
+    for g in spec.geoms:  # nothing collides ...
+        g.contype, g.conaffinity = 0, 0
+    for name in gripper.pad_geoms:  # ... but the pads with the block
+        spec.geom(name).contype = 2
+    root = spec.body(gripper.root_body)
+    T = gripper.T_root_from_grasp
+    from scene_gen.grasping.frames import quat_wxyz
+
+    half = [opening / 4, max((pad_y[1] - pad_y[0]), 0.002), max((pad_z[1] - pad_z[0]), 0.002)]
+    centre = T[:3, :3] @ [0.0, (pad_y[0] + pad_y[1]) / 2, (pad_z[0] + pad_z[1]) / 2] + T[:3, 3]
+    # on a body of its own (welded to the root): a file's <exclude> of root and fingers must not hide it
+    root.add_body(name="_squeeze_probe_body").add_geom(name="_squeeze_probe", type=mujoco.mjtGeom.mjGEOM_BOX, size=half, pos=centre,
+                  quat=quat_wxyz(T[:3, :3]), contype=0, conaffinity=2, condim=1)
+    spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST  # as in the trial world
+    spec.option.cone = mujoco.mjtCone.mjCONE_ELLIPTIC
+    model = spec.compile()
+    data = mujoco.MjData(model)
+    act = model.actuator(gripper.actuator).id
+    probe = model.geom("_squeeze_probe").id
+    contact_off = int(mujoco.mjtDisableBit.mjDSBL_CONTACT)
+    model.opt.disableflags |= contact_off  # open through the block (the fingers start closed, inside it) ...
+    _run_to_rest(model, data, act, gripper.ctrl_open, max_time=2.0)
+    model.opt.disableflags &= ~contact_off  # ... then close on it, the control ramped over `ramp_time` s
+    n = max(1, int(ramp_time / model.opt.timestep))
+    for i in range(1, n + 1):
+        data.ctrl[act] = gripper.ctrl_open + (gripper.ctrl_close - gripper.ctrl_open) * i / n
+        mujoco.mj_step(model, data)
+    mujoco.mj_step(model, data, nstep=max(1, int(hold_time / model.opt.timestep)))
+    xg = data.xmat[model.body(gripper.root_body).id].reshape(3, 3) @ T[:3, 0]
+    f6 = np.zeros(6)
+    total = np.zeros(2)
+    steps = max(1, int(0.25 / model.opt.timestep))  # the mean over 0.25 s (a pad may still ring)
+    for _ in range(steps):
+        mujoco.mj_step(model, data)
+        for i in range(data.ncon):
+            c = data.contact[i]
+            if probe not in (c.geom1, c.geom2):
+                continue
+            pad = c.geom2 if c.geom1 == probe else c.geom1
+            mujoco.mj_contactForce(model, data, i, f6)
+            total[0 if (data.geom_xpos[pad] - data.geom_xpos[probe]) @ xg > 0 else 1] += float(f6[0])
+    return float(total.mean() / steps)
 
 
 def _centre_gap(data, frame: np.ndarray, pad_ids) -> float:

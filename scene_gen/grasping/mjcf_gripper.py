@@ -10,17 +10,25 @@ Spec file (keys; lengths in metres; paths relative to the spec file):
     ctrl_close: 0.0                   # ... and for fully closed
     tcp: {site: pinch}                # the tool centre point: a site, or {body: name}; it must not move
                                       # with the fingers
-    pads: [left_pad, right_pad]       # the geoms that touch the object (at least one per finger)
+    pads: [left_pad, right_pad]       # the geoms that touch the object (at least one per finger), or
+                                      # {geoms: [...], bodies: [...], classes: [...]}: a body stands for
+                                      # all its collision geoms, a class for the collision geoms of that
+                                      # default class (unnamed geoms are fine: Menagerie's are)
     grasp_frame:                      # our grasp frame in the TCP frame (T_tcp_from_grasp), optional:
       position: [0, 0, 0]             #   where our TCP is in the TCP frame
       axes: {approach: z, closing: y} #   which TCP-frame axes are our approach (+z) and closing (+x) axes,
                                       #   or rotation: [[...], [...], [...]] (columns: our x, y, z), or
                                       #   quat_wxyz: [w, x, y, z]
     force_limit: 40                   # optional: the actuator's force range becomes [-40, 40] N
+    squeeze_force: 70                 # optional: the pad force (N per finger) to squeeze with; a weak
+                                      # position servo is stiffened and force-limited so that the pads
+                                      # press with this (measured on a probe block; not with force_limit)
     pad_friction: 1.0                 # optional: the pads' sliding friction
 
 Meshes or textures the MJCF names by file are read (relative to the MJCF file, its compiler's
-meshdir/texturedir/assetdir) and carried with the model, so worker processes need no files.
+meshdir/texturedir/assetdir, wherever the process runs) and carried with the model (and into the
+trial world it is attached to), so worker processes need no files. The gripper's own `<option>`
+settings are kept in the trial world where they do not conflict with it (`world.merge_options`).
 `gripper_model_from_xml` builds the same from an XML string and a mapping of the spec's keys.
 """
 
@@ -36,11 +44,11 @@ from typing import Any
 import numpy as np
 
 from scene_gen.grasping.frames import T_theirs_from_ours, invert, pose_from, rotation_from_quat
-from scene_gen.grasping.gripper import GripperModel
+from scene_gen.grasping.gripper import GripperModel, measure_gripper, parse_gripper_xml
 from toolkit.errors import ContractError, FormatError
 
 SPEC_KEYS = ("name", "mjcf", "root_body", "actuator", "ctrl_open", "ctrl_close", "tcp", "pads", "grasp_frame",
-             "force_limit", "pad_friction", "format", "version")
+             "force_limit", "pad_friction", "squeeze_force", "format", "version")
 
 
 def read_spec_file(path: str | os.PathLike[str]) -> dict[str, Any]:
@@ -168,7 +176,7 @@ def gripper_model_from_xml(xml: str, spec: Mapping[str, Any], assets: Mapping[st
         raise FormatError(f"{where}: unknown field(s) {sorted(unknown)}; known: {', '.join(SPEC_KEYS)}")
     assets = dict(assets or {})
     try:
-        mspec = mujoco.MjSpec.from_string(xml, assets=assets) if assets else mujoco.MjSpec.from_string(xml)
+        mspec = parse_gripper_xml(xml, assets, str(spec.get("name") or "gripper"))
         model = mspec.compile()
     except Exception as exc:
         raise FormatError(f"{where}: MuJoCo cannot load the gripper's MJCF: {exc}") from exc
@@ -195,12 +203,7 @@ def gripper_model_from_xml(xml: str, spec: Mapping[str, Any], assets: Mapping[st
     ctrl_close = _number(spec, "ctrl_close", where)
     if ctrl_open == ctrl_close:
         raise FormatError(f"{where}: ctrl_open and ctrl_close must differ")
-    pads = spec.get("pads")
-    if not isinstance(pads, (list, tuple)) or len(pads) < 2 or not all(isinstance(p, str) for p in pads):
-        raise FormatError(f"{where}: field 'pads' must list at least two geom names")
-    for p in pads:
-        if mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, p) < 0:
-            raise FormatError(f"{where}: field 'pads': no geom named {p!r} in the MJCF")
+    pads = resolve_pads(spec.get("pads"), mspec, model, where)
     tcp = spec.get("tcp")
     if not isinstance(tcp, Mapping) or len(tcp) != 1 or next(iter(tcp)) not in ("site", "body"):
         raise FormatError(f"{where}: field 'tcp' must be {{site: NAME}} or {{body: NAME}}")
@@ -232,7 +235,82 @@ def gripper_model_from_xml(xml: str, spec: Mapping[str, Any], assets: Mapping[st
         raise FormatError(f"{where}: field 'force_limit' must be > 0 N")
     if friction is not None and friction < 0:
         raise FormatError(f"{where}: field 'pad_friction' must be >= 0")
-    return GripperModel(name=str(spec.get("name") or "mjcf_gripper"), xml=xml, root_body=str(root_body),
-                        actuator=actuator, ctrl_open=ctrl_open, ctrl_close=ctrl_close, pad_geoms=tuple(pads),
-                        T_root_from_grasp=T_root_grasp, assets=tuple(sorted(assets.items())), force_limit=force,
-                        pad_friction=friction)
+    squeeze = _number(spec, "squeeze_force", where, required=False)
+    if squeeze is not None and (squeeze <= 0 or force is not None):
+        raise FormatError(f"{where}: field 'squeeze_force' must be > 0 N and cannot be given with 'force_limit'")
+    out = GripperModel(name=str(spec.get("name") or "mjcf_gripper"), xml=xml, root_body=str(root_body),
+                       actuator=actuator, ctrl_open=ctrl_open, ctrl_close=ctrl_close, pad_geoms=tuple(pads),
+                       T_root_from_grasp=T_root_grasp, assets=tuple(sorted(assets.items())), force_limit=force,
+                       pad_friction=friction)
+    if squeeze is not None:
+        out = calibrate_squeeze(out, squeeze, where)
+    return out
+
+
+def resolve_pads(value: Any, mspec, model, where: str) -> tuple[str, ...]:
+    """Geom names of the spec's `pads` (a list of geom names, or {geoms, bodies, classes})."""
+    import mujoco
+
+    if isinstance(value, (list, tuple)):
+        value = {"geoms": list(value)}
+    if not isinstance(value, Mapping) or not value or set(value) - {"geoms", "bodies", "classes"}:
+        raise FormatError(f"{where}: field 'pads' must list geom names or map geoms / bodies / classes to name lists")
+    for k, v in value.items():
+        if not isinstance(v, (list, tuple)) or not all(isinstance(p, str) for p in v):
+            raise FormatError(f"{where}: field 'pads.{k}' must be a list of names")
+    collide = [g for g in mspec.geoms if int(g.contype) or int(g.conaffinity)]
+    out: list[str] = []
+    for p in value.get("geoms", ()):
+        if mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, p) < 0:
+            raise FormatError(f"{where}: field 'pads': no geom named {p!r} in the MJCF")
+        out.append(p)
+    for b in value.get("bodies", ()):
+        if mspec.body(b) is None:
+            raise FormatError(f"{where}: field 'pads.bodies': no body named {b!r} in the MJCF")
+        mine = [g.name for g in collide if g.parent.name == b]
+        if not mine:
+            raise FormatError(f"{where}: field 'pads.bodies': body {b!r} has no collision geom")
+        out.extend(mine)
+    for c in value.get("classes", ()):
+        mine = [g.name for g in collide if g.classname.name == c]
+        if not mine:
+            known = sorted({g.classname.name for g in mspec.geoms})
+            raise FormatError(f"{where}: field 'pads.classes': no collision geom of class {c!r} (classes: {known})")
+        out.extend(mine)
+    out = list(dict.fromkeys(out))
+    if len(out) < 2:
+        raise FormatError(f"{where}: field 'pads' must give at least two geoms (one per finger), got {out}")
+    return tuple(out)
+
+
+def calibrate_squeeze(gripper: GripperModel, squeeze: float, where: str = "gripper spec",
+                      saturate: float = 0.2) -> GripperModel:
+    """`gripper` with its grip actuator set to squeeze with `squeeze` N per finger.
+
+    A position servo is made stiff (it reaches its force limit `saturate` x its stroke before its target;
+    stiffer would ring at the 2 ms step: the fingers are light) and force-limited (the trial ramps its
+    control, so the stiff servo does not slam the fingers shut); the limit is found by measuring the pad force on a probe block
+    (`gripper.measure_squeeze`) and scaling it linearly (a tendon, gear or linkage between actuator and
+    pads), then measured again: ContractError-free only if it lands within 10 %.
+    """
+    from dataclasses import replace
+
+    geo = measure_gripper(gripper)
+    span = abs(geo.actuator_length[0] - geo.actuator_length[1])
+    if not span > 0:
+        raise FormatError(f"{where}: the grip actuator's length does not change between open and closed")
+    act = parse_gripper_xml(gripper.xml, dict(gripper.assets), gripper.name).actuator(gripper.actuator)
+    servo = float(act.biasprm[1]) < 0  # a position servo (else a force motor: the limit alone sets the force)
+    limit = squeeze
+    for _ in range(3):
+        trial = replace(gripper, force_limit=limit, servo_kp=limit / (saturate * span) if servo else None,
+                        squeeze_force=squeeze)
+        got = measure_gripper(trial).squeeze
+        if not got > 0:
+            raise FormatError(f"{where}: field 'squeeze_force': the pads press on nothing when closed on a probe block")
+        if abs(got - squeeze) <= 0.02 * squeeze:
+            break
+        limit *= squeeze / got
+    if abs(got - squeeze) > 0.1 * squeeze:
+        raise FormatError(f"{where}: field 'squeeze_force': {squeeze:g} N asked, {got:.1f} N measured")
+    return trial

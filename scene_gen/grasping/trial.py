@@ -5,12 +5,18 @@ Protocol (`TrialSettings`; times in seconds, lengths in metres), for a grasp pos
                  approach axis) and at the grasp pose; any gripper geom penetrating anything deeper than
                  `collision_tolerance` there -> initial_collision.
     2. approach  from pre-grasp to the grasp pose along +z (minimum-jerk profile, `approach_time`).
-    3. close     the grip actuator is driven to "closed"; its force limit bounds the squeeze; closing
+    3. close     the grip actuator's control is ramped from "open" to "closed" over `close_ramp_time`
+                 (velocity-limited closing: a stiff servo's fingers then follow the ramp instead of
+                 slamming into the object at metres per second, which made trials blow up with "a body
+                 moved faster than 20 m/s"; on a stall it jumps to "closed"); its force limit bounds
+                 the squeeze; closing
                  ends when the gap has not changed faster than `stall_speed` for `stall_time` (the
                  fingers stall on the object, or on each other) or after `close_time` (a limit that
                  costs nothing when they stall: a wide, slow gripper needs it long); then
                  `squeeze_time` more.
-                 The pads must then touch the target on both sides, else -> missed.
+                 The pads must then touch the target on both sides, else -> missed. Here the
+                 analytic check (`scene_gen.grasping.analytic`) is computed from the pads' contacts
+                 and recorded beside the simulated outcome.
     4. lift      `lift_height` straight up in the world (minimum-jerk, `lift_time`), with gravity.
     5. hold      `hold_time` at the top. Not touched by pads on both sides -> dropped; touched, but its
                  point that was at the TCP moved relative to the gripper by more than `slip_distance`,
@@ -39,6 +45,7 @@ from typing import Literal
 
 import numpy as np
 
+from scene_gen.grasping.analytic import AnalyticResult, check_grasp, patch
 from scene_gen.grasping.frames import invert, pose_from, quat_wxyz, rotation_about
 from scene_gen.grasping.world import GraspSim, SimSettings, quiet_mujoco
 from toolkit.errors import ContractError
@@ -61,6 +68,7 @@ class TrialSettings:
     pregrasp_distance: float = 0.06
     approach_time: float = 0.15
     close_time: float = 1.0
+    close_ramp_time: float = 0.3
     stall_speed: float = 0.01
     stall_time: float = 0.03
     squeeze_time: float = 0.03
@@ -85,7 +93,7 @@ class TrialSettings:
         for key in ("approach_time", "close_time", "stall_time", "lift_time", "slip_distance", "slip_angle", "max_speed"):
             if not float(getattr(self, key)) > 0:
                 raise ContractError(f"TrialSettings.{key} must be > 0, got {getattr(self, key)!r}")
-        for key in ("pregrasp_distance", "squeeze_time", "lift_height", "hold_time", "collision_tolerance",
+        for key in ("pregrasp_distance", "squeeze_time", "close_ramp_time", "lift_height", "hold_time", "collision_tolerance",
                     "min_gap", "position_noise", "rotation_noise", "shake_amplitude"):
             if not float(getattr(self, key)) >= 0:
                 raise ContractError(f"TrialSettings.{key} must be >= 0, got {getattr(self, key)!r}")
@@ -115,6 +123,9 @@ class TrialResult:
             point that was at the TCP when the fingers closed has moved relative to the gripper since (m).
             turn: the object's rotation relative to the gripper since then (rad).
         sim_time: simulated seconds.  steps: physics steps.
+        analytic_holds: the analytic check's verdict (None when the pads did not close on the target on
+            both sides); analytic_reason: its reason code ("" holds, "cone", "off_pad", "load");
+            cone_angle (rad), centring (patch offset / pad half-size), load: its figures.
     """
 
     index: int
@@ -128,6 +139,11 @@ class TrialResult:
     turn: float = float("nan")
     sim_time: float = 0.0
     steps: int = 0
+    analytic_holds: bool | None = None
+    analytic_reason: str = ""
+    cone_angle: float = float("nan")
+    centring: float = float("nan")
+    load: float = float("nan")
 
     @property
     def success(self) -> bool:
@@ -221,6 +237,37 @@ def _gripper_penetration(sim: GraspSim) -> tuple[float, str]:
     obj = sim.geom_object[other]
     what = sim.world.objects[obj].name if obj >= 0 else (sim.model.geom(int(other)).name or "static geometry")
     return float(max(-dist[k], 0.0)), what
+
+
+def analytic_now(sim: GraspSim, target: int) -> AnalyticResult | None:
+    """The analytic check (`scene_gen.grasping.analytic.check_grasp`) of the current contacts between
+    the pads and object `target`, at the configured pad-object friction; None without contacts on
+    both sides."""
+    import mujoco
+
+    d, m = sim.data, sim.model
+    sides: dict[str, list] = {"l": [], "r": []}
+    f6 = np.zeros(6)
+    for i in range(d.ncon):
+        c = d.contact[i]
+        g1, g2 = int(c.geom[0]), int(c.geom[1])
+        for pad, other, sign in ((g1, g2, 1.0), (g2, g1, -1.0)):
+            if sim.geom_object[other] != target:
+                continue
+            side = "l" if pad in sim.pads_left else ("r" if pad in sim.pads_right else "")
+            if side:
+                mujoco.mj_contactForce(m, d, i, f6)
+                # the contact normal points from geom1 to geom2: from the pad into the object when sign > 0
+                sides[side].append((c.pos.copy(), sign * c.frame[:3].copy(), float(f6[0]), pad))
+    if not sides["l"] or not sides["r"]:
+        return None
+    pl = patch(*(np.array([x[j] for x in sides["l"]]) for j in range(3)))
+    pr = patch(*(np.array([x[j] for x in sides["r"]]) for j in range(3)))
+    pad = sides["l"][0][3]
+    b = sim.obj_body[target]
+    return check_grasp(pl, pr, float(m.geom_friction[pad, 0]), float(m.geom_friction[pad, 1]), float(m.body_subtreemass[b]),
+                       d.xipos[b].copy(), np.array([0.0, 0.0, -9.81]), _base_pose(sim), sim.geometry.pad_y,
+                       sim.geometry.pad_z)
 
 
 def _object_pose(sim: GraspSim, k: int) -> np.ndarray:
@@ -347,12 +394,14 @@ def run_trial(sim: GraspSim, T_world_from_grasp: np.ndarray, target: int | None 
     if short > 0.01:
         return result(MISSED, f"the approach was blocked {short * 1e2:.1f} cm before the grasp pose")
 
-    # 3. close until the fingers stall
-    data.ctrl[sim.grip_act] = sim.gripper.ctrl_close
+    # 3. close (the control ramped) until the fingers stall
+    c_open, c_close = sim.gripper.ctrl_open, sim.gripper.ctrl_close
+    n_ramp = max(1, int(round(settings.close_ramp_time / (dt * k))))
     n_max = max(1, int(round(settings.close_time / (dt * k))))
     stall_checks = max(1, int(round(settings.stall_time / (dt * k))))
     still, last, stalled = 0, _gap(sim), False
-    for _ in range(n_max):
+    for i in range(n_max):
+        data.ctrl[sim.grip_act] = c_open + (c_close - c_open) * min(1.0, (i + 1) / n_ramp)
         if not run.step(k):
             return result(UNSTABLE, run.unstable)
         gap = _gap(sim)
@@ -361,6 +410,7 @@ def run_trial(sim: GraspSim, T_world_from_grasp: np.ndarray, target: int | None 
         if still >= stall_checks:
             stalled = True
             break
+    data.ctrl[sim.grip_act] = c_close  # the full squeeze (the force limit bounds it)
     n = int(round(settings.squeeze_time / (dt * k)))
     if n and not run.step(n * k):
         return result(UNSTABLE, run.unstable)
@@ -382,6 +432,17 @@ def run_trial(sim: GraspSim, T_world_from_grasp: np.ndarray, target: int | None 
         why = "stalled" if stalled else f"were still closing after {settings.close_time:g} s"
         return result(MISSED, f"the fingers {why} without touching the target", closed_gap=closed_gap)
     held = sim.world.objects[target].name
+    ana = analytic_now(sim, target)
+    if ana is not None:
+        akw = dict(analytic_holds=ana.holds, analytic_reason=ana.reason, cone_angle=ana.cone_angle,
+                   centring=ana.centring, load=ana.load)
+    else:
+        akw = {}
+    _result = result
+
+    def result(reason: str, detail: str, **kw) -> TrialResult:  # noqa: F811  (now with the analytic figures)
+        return _result(reason, detail, **kw, **akw)
+
     T_g_o0 = invert(_base_pose(sim)) @ _object_pose(sim, target)
     tcp_in_object = invert(T_g_o0)[:3, 3]  # the object's material point at the TCP when the fingers closed
     z0 = float(data.xipos[sim.obj_body[target], 2])

@@ -26,7 +26,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from scene_gen.grasping.frames import invert, quat_wxyz
-from scene_gen.grasping.gripper import GripperGeometry, GripperModel
+from scene_gen.grasping.gripper import GripperGeometry, GripperModel, keep_mujoco_log_out_of_cwd
 from toolkit.errors import ContractError
 
 Hull = tuple[np.ndarray, np.ndarray]
@@ -224,6 +224,7 @@ class GraspSim:
     obj_body, obj_qpos (7 qpos addresses' start per object), open_qpos ((qpos address, value) of the
     gripper's joints when open), pad_friction (the pads' own friction rows), and the measured geometry.
     A reset (mj_resetData) puts every object at its pose in the world (the model's qpos0).
+    option_notes: what became of each `<option>` setting the gripper's MJCF makes (`merge_options`).
     """
 
     world: GraspWorld
@@ -246,6 +247,7 @@ class GraspSim:
     open_qpos: tuple[tuple[int, float], ...]
     pad_friction: np.ndarray
     obj_vertices: tuple[np.ndarray, ...] = field(default=())
+    option_notes: tuple[str, ...] = ()
 
 
 def _add_hull_geoms(spec, body, prefix: str, hulls, friction: float, condim: int, solref, torsional: float,
@@ -277,6 +279,7 @@ def build_sim(world: GraspWorld, gripper: GripperModel, geometry: GripperGeometr
     """Compile `world` with `gripper` mounted on the floating grasp base (see the module docstring)."""
     import mujoco
 
+    keep_mujoco_log_out_of_cwd()
     spec = mujoco.MjSpec()
     spec.modelname = world.name or "grasp_world"
     opt = spec.option
@@ -331,6 +334,9 @@ def build_sim(world: GraspWorld, gripper: GripperModel, geometry: GripperGeometr
         ax[k] = 1.0
         base.add_joint(name=f"base_slide_{axis}", type=mujoco.mjtJoint.mjJNT_SLIDE, axis=ax, armature=0.0)
     child = gripper.spec()
+    notes = merge_options(spec, child, gripper)
+    if gripper.assets:  # the gripper's mesh / texture bytes: attaching keeps the file names, not the files
+        spec.assets = {**dict(spec.assets), **dict(gripper.assets)}
     T_base_from_root = invert(gripper.T_root_from_grasp)
     frame = base.add_frame(pos=T_base_from_root[:3, 3], quat=quat_wxyz(T_base_from_root[:3, :3]))
     root = child.body(gripper.root_body)
@@ -362,10 +368,60 @@ def build_sim(world: GraspWorld, gripper: GripperModel, geometry: GripperGeometr
             data = mujoco.MjData(model)
     except Exception as exc:
         raise ContractError(f"cannot compile the grasp world {world.name!r}: {exc}") from exc
-    return _index(world, gripper, geometry, settings, model, data)
+    return _index(world, gripper, geometry, settings, model, data, notes)
 
 
-def _index(world, gripper, geometry, settings, model, data) -> GraspSim:
+#: `<option>` attributes the trial world owns: the gripper's value is reported and not used.
+_WORLD_OWNS = ("gravity", "wind", "magnetic", "density", "viscosity", "cone", "o_margin", "o_solref", "o_solimp",
+               "o_friction", "flag")
+#: attributes taken from the gripper's MJCF when it sets them (they tune its own contacts and drive).
+_GRIPPER_KEEPS = ("impratio", "integrator", "solver", "iterations", "ls_iterations", "noslip_iterations",
+                  "tolerance", "ls_tolerance", "noslip_tolerance", "ccd_iterations", "ccd_tolerance", "jacobian")
+
+
+def merge_options(world_spec, gripper_spec, gripper: GripperModel) -> tuple[str, ...]:
+    """Carry the gripper MJCF's own `<option>` settings into the trial world; one note per setting.
+
+    Attached grippers lose their options (MuJoCo keeps the parent's), so: `timestep` -> the smaller of
+    the two; `impratio`, solver, iterations, integrator and tolerances -> the gripper's; gravity,
+    cone (elliptic: needed to hold grasps), overrides and flags -> the world's, reported as a conflict.
+    Both specs end with the same options, so attaching raises no conflict.
+    """
+    import xml.etree.ElementTree as ET
+
+    try:
+        root = ET.fromstring(gripper.xml)
+    except ET.ParseError:
+        return ()
+    given: dict[str, str] = {}
+    for el in root.iter("option"):
+        given.update(el.attrib)
+        if el.find("flag") is not None:
+            given["flag"] = " ".join(f"{k}={v}" for k, v in el.find("flag").attrib.items())
+    notes = []
+    wo, go = world_spec.option, gripper_spec.option
+    for key, text in sorted(given.items()):
+        if key == "timestep":
+            t = min(float(wo.timestep), float(go.timestep))
+            notes.append(f"timestep: gripper {float(go.timestep):g}, world {float(wo.timestep):g}; kept {t:g} (the smaller)")
+            wo.timestep = t
+        elif key in _GRIPPER_KEEPS:
+            old = getattr(wo, key)
+            setattr(wo, key, getattr(go, key))
+            notes.append(f"{key}: kept the gripper's {text} (world default {old})")
+        elif key in _WORLD_OWNS:
+            notes.append(f"{key}: the gripper asks for {text}; conflict, the trial world keeps its own")
+        else:
+            notes.append(f"{key}: the gripper's {text} is not used by the trial world")
+    for key in [a for a in dir(wo) if not a.startswith("_") and not callable(getattr(wo, a))]:
+        try:
+            setattr(go, key, getattr(wo, key))
+        except Exception:  # read-only attribute
+            pass
+    return tuple(notes)
+
+
+def _index(world, gripper, geometry, settings, model, data, notes=()) -> GraspSim:
     import mujoco
 
     base = model.body("grasp_base").id
@@ -408,4 +464,4 @@ def _index(world, gripper, geometry, settings, model, data) -> GraspSim:
                     base=base, slide_qpos=slide_qpos, slide_dof=slide_dof, arm_act=arm_act, grip_act=grip_act,
                     pads_left=left, pads_right=right, gripper_geom=gripper_geom, geom_object=geom_object,
                     obj_body=obj_body, obj_qpos=obj_qpos, open_qpos=open_qpos,
-                    pad_friction=model.geom_friction[pad_ids].copy(), obj_vertices=verts)
+                    pad_friction=model.geom_friction[pad_ids].copy(), obj_vertices=verts, option_notes=tuple(notes))
