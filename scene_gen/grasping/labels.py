@@ -72,7 +72,7 @@ class LabelSettings:
     per_scene: int = 200
     min_per_object: int = 5
     mesh_points: int = 3000
-    antipodal_samples: int = 60
+    antipodal_samples: int = 40
     jitter_position: float = 0.015
     jitter_angle: float = 0.35
     gripper: str = ""
@@ -179,6 +179,16 @@ def sample_surface(vertices: np.ndarray, faces: np.ndarray, n: int, rng: np.rand
     return np.einsum("nj,njk->nk", w, tri[k])
 
 
+def _voxel_first(points: np.ndarray, voxel: float) -> np.ndarray:
+    """Sorted indices of the first point (in input order) of each occupied voxel (as planner.voxel_downsample)."""
+    keys = np.floor(points / voxel).astype(np.int64)
+    keys -= keys.min(axis=0)
+    span = keys.max(axis=0) + 1
+    flat = (keys[:, 0] * span[1] + keys[:, 1]) * span[2] + keys[:, 2]
+    _, first = np.unique(flat, return_index=True)
+    return np.sort(first)
+
+
 def _jittered(pose: np.ndarray, rng: np.random.Generator, pos: float, ang: float) -> np.ndarray:
     from scene_gen.grasping.frames import rotation_about
 
@@ -230,16 +240,17 @@ def between_pads(xyz: np.ndarray, tree, poses: np.ndarray, geometry) -> list[np.
     return out
 
 
-def _object_candidates(obj, mask: np.ndarray, xyz: np.ndarray, geometry, planner, want: int, settings: LabelSettings,
-                       seed: int, support: float) -> list[tuple[np.ndarray, int, float, float]]:
-    """(pose, source index, width, score) for one object, interleaving mesh and cloud candidates best first."""
+def _object_candidates(obj, mask: np.ndarray, xyz: np.ndarray, obstacles, geometry, planner, want: int,
+                       settings: LabelSettings, seed: int, support: float) -> list[tuple[np.ndarray, int, float, float]]:
+    """(pose, source index, width, score) for one object, interleaving mesh and cloud candidates best first.
+    obstacles: (points (M, 3), their instance ids (M,)) of the whole cloud thinned to the obstacle voxel."""
     from scene_gen.grasping.planner import plan_object
 
     iid = obj.instance_id
     T = obj.T_world_from_object
     pts = sample_surface(obj.asset.vertices, obj.asset.faces, settings.mesh_points, make_rng(seed, "mesh_points", iid))
     pts = pts @ T[:3, :3].T + T[:3, 3]
-    others = xyz[~mask]
+    others = obstacles[0][obstacles[1] != iid]
     lists = []
     for src, target in ((0, pts), (1, xyz[mask])):
         if len(target) < 10:
@@ -295,9 +306,11 @@ def label_scene(scene, cloud, settings: LabelSettings = LabelSettings(), seed: i
                               max_candidates=max(settings.min_per_object, math.ceil(settings.per_scene / max(len(objects), 1))))
     want = planner.max_candidates
     rows = []  # (pose, source, width, score, instance, class_id, target)
+    keep = _voxel_first(xyz, planner.obstacle_voxel)  # thinned once per scene (the planner thins again: a no-op)
+    obstacles = (xyz[keep], inst[keep])
     for obj in objects:
         mask = inst == obj.instance_id
-        for P, src, w, s in _object_candidates(obj, mask, xyz, geometry, planner, want, settings, seed,
+        for P, src, w, s in _object_candidates(obj, mask, xyz, obstacles, geometry, planner, want, settings, seed,
                                                scene.table_top_height):
             rows.append((_as_float32(P), src, w, s, obj.instance_id, obj.class_id, sw.world.index_of(obj.instance_id)))
     t1 = time.perf_counter()
