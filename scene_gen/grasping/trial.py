@@ -26,7 +26,9 @@ Protocol (`TrialSettings`; times in seconds, lengths in metres), for a grasp pos
     Success: the object stays between the pads and moves with the gripper through the end. Turning about
     the pads up to `slip_angle` (45 degrees) is tolerated: an object held by its rim (a bowl) tilts as it
     is lifted yet stays held; `TrialResult.turn` reports how far it turned.
-    A non-finite state or a body speed above `max_speed` at any time -> unstable.
+    A non-finite state or a body's speed above `max_speed` at any time -> unstable (the speed of the
+    body's fastest surface point: a spinning object's angular velocity times its radius, so a round
+    object squeezed out of the pads and spinning at 30 rad/s is not mistaken for a blow-up).
 
 Gravity: "on" (default), "off" (no gravity at all: single floating meshes), or "after_close" (off
 until the fingers have closed, then on: a floating object that must not fall before it is grasped).
@@ -186,8 +188,11 @@ class _Run:
         if not (np.all(np.isfinite(qv)) and np.all(np.isfinite(sim.data.qpos))):
             self.unstable = "the simulation produced a non-finite state"
             return False
-        if np.abs(qv).max() > self.settings.max_speed:
-            self.unstable = f"a body moved faster than {self.settings.max_speed} m/s (or rad/s)"
+        speed = np.abs(qv) if sim.dof_lever is None else np.abs(qv) * sim.dof_lever
+        if speed.max() > self.settings.max_speed:
+            j = int(np.argmax(speed))
+            body = sim.model.body(int(sim.model.dof_bodyid[j])).name or "a body"
+            self.unstable = f"{body} moved faster than {self.settings.max_speed:g} m/s (the simulation blew up)"
             return False
         return True
 

@@ -225,6 +225,9 @@ class GraspSim:
     gripper's joints when open), pad_friction (the pads' own friction rows), and the measured geometry.
     A reset (mj_resetData) puts every object at its pose in the world (the model's qpos0).
     option_notes: what became of each `<option>` setting the gripper's MJCF makes (`merge_options`).
+    dof_lever: (nv,) metres per unit of each dof's velocity at the fastest point of its body: 1 for a
+    sliding dof, the body's radius about its joint for a rotating one (so |qvel| x dof_lever bounds
+    the speed of the body's surface, in m/s).
     """
 
     world: GraspWorld
@@ -248,6 +251,7 @@ class GraspSim:
     pad_friction: np.ndarray
     obj_vertices: tuple[np.ndarray, ...] = field(default=())
     option_notes: tuple[str, ...] = ()
+    dof_lever: np.ndarray | None = None
 
 
 def _add_hull_geoms(spec, body, prefix: str, hulls, friction: float, condim: int, solref, torsional: float,
@@ -460,8 +464,21 @@ def _index(world, gripper, geometry, settings, model, data, notes=()) -> GraspSi
         raise ContractError(f"gripper {gripper.name!r}: its pads must lie on both sides of the grasp frame's x axis")
     mujoco.mj_resetData(model, data)
     verts = tuple(np.concatenate([h[0] for h in o.hulls]) for o in world.objects)
+    lever = np.ones(model.nv)
+    for j in range(model.njnt):
+        jt, adr, b = int(model.jnt_type[j]), int(model.jnt_dofadr[j]), int(model.jnt_bodyid[j])
+        geoms = np.flatnonzero(model.geom_bodyid == b)
+        anchor = model.jnt_pos[j] if jt != mujoco.mjtJoint.mjJNT_FREE else model.body_ipos[b]
+        r = max((float(np.linalg.norm(model.geom_pos[g] - anchor) + model.geom_rbound[g]) for g in geoms), default=0.1)
+        if jt == mujoco.mjtJoint.mjJNT_FREE:
+            lever[adr + 3:adr + 6] = r
+        elif jt == mujoco.mjtJoint.mjJNT_BALL:
+            lever[adr:adr + 3] = r
+        elif jt == mujoco.mjtJoint.mjJNT_HINGE:
+            lever[adr] = r
     return GraspSim(world=world, gripper=gripper, geometry=geometry, settings=settings, model=model, data=data,
                     base=base, slide_qpos=slide_qpos, slide_dof=slide_dof, arm_act=arm_act, grip_act=grip_act,
                     pads_left=left, pads_right=right, gripper_geom=gripper_geom, geom_object=geom_object,
                     obj_body=obj_body, obj_qpos=obj_qpos, open_qpos=open_qpos,
-                    pad_friction=model.geom_friction[pad_ids].copy(), obj_vertices=verts, option_notes=tuple(notes))
+                    pad_friction=model.geom_friction[pad_ids].copy(), obj_vertices=verts, option_notes=tuple(notes),
+                    dof_lever=lever)
