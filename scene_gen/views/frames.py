@@ -19,20 +19,18 @@ One folder per scene (`write_scene_frames`):
 
 from __future__ import annotations
 
-import io
 from pathlib import Path
 
 import numpy as np
 
 from scene_gen.fusion.frames import FRAMES_FILE, FRAMES_FORMAT, FRAMES_VERSION
 from scene_gen.fusion.rgbd_images import encode_depth
+from scene_gen.views.png import encode_png
 from toolkit.contracts import RenderedView
 from toolkit.io import json_dumps
 
 LABELS_FILE = "labels.json"
 LABELS_FORMAT = "tabletop.frame_labels"
-#: zlib level of the view PNGs: 1 encodes about a third faster than PIL's default 6 for ~5 % larger files
-PNG_LEVEL = 1
 
 
 def depth_scale_for(views: tuple[RenderedView, ...]) -> int:
@@ -42,12 +40,8 @@ def depth_scale_for(views: tuple[RenderedView, ...]) -> int:
 
 
 def fast_png(array: np.ndarray) -> bytes:
-    """PNG bytes of an (H, W) uint8/uint16 or (H, W, 3) uint8 image at zlib level PNG_LEVEL."""
-    from PIL import Image
-
-    buf = io.BytesIO()
-    Image.fromarray(np.ascontiguousarray(array)).save(buf, format="PNG", compress_level=PNG_LEVEL)
-    return buf.getvalue()
+    """PNG bytes of an (H, W) uint8/uint16 or (H, W, 3) uint8 image (`scene_gen.views.png`: unfiltered, zlib 1)."""
+    return encode_png(array)
 
 
 def put(path: Path, data: bytes | str) -> Path:

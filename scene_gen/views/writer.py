@@ -104,7 +104,8 @@ def _folder(final: Path, write) -> list[Path]:
 def write_scene_views(sv: SceneViews, scene: Scene, scene_index: int, split: str, root: Path, folder: str,
                       sidecar: Path) -> dict[str, str]:
     """Write one scene's visibility sidecar and view folders; returns {name: path relative to root} of
-    every file written (for scene.json's `files` and the manifest's hashes)."""
+    every file written (for scene.json's `files` and the manifest's hashes), and of the scene's BOP
+    scene_gt.json, which `finalize_views` writes at the end of the run before the manifest is made."""
     written: list[Path] = [write_npz_atomic(sidecar / VISIBILITY_FILE, {"views_seen": sv.views_seen})]
     vroot = views_root(root, folder)
     sid = scene.scene_id
@@ -128,7 +129,10 @@ def write_scene_views(sv: SceneViews, scene: Scene, scene_index: int, split: str
         final = scene_folder(vroot, split, scene_index)
         written += _folder(final, lambda tmp: write_scene_bop(tmp, scene, sv.clean, sv.measured, sv.per_view, scale,
                                                               frames))
+        later = final / "scene_gt.json"  # written by finalize_views (object ids), hashed in the manifest after it
     out = {}
+    if "bop" in sv.formats:
+        written.append(later)
     for p in written:
         rel = Path(p).relative_to(root).as_posix()
         out["visibility" if rel.endswith(VISIBILITY_FILE) else rel.split(f"{folder}/", 1)[-1]] = rel
