@@ -14,6 +14,8 @@ Output layout under the dataset root DIR (variant "vanilla" shown):
     DIR/failures.jsonl                            scenes whose every attempt failed, and why
     DIR/dataset_card.json, DIR/README.md          counts, class histograms, settings, versions, license
     DIR/thumbnails.png                            the first scenes' clouds on a grid, linked from README.md
+    DIR/sidecar/TO-vanilla/id<N>/visibility.npz   views that saw each cloud point (output.views / output.visibility)
+    DIR/views/TO-vanilla/{frames,bop,coco}/...    per-view outputs of output.views (scene_gen.views.writer)
 
 A scene is finished once its `scene.json` exists (it is written last); a rerun skips finished
 scenes, so an interrupted run resumes. Scene k's seed is derive_seed(run seed, "scene", k).
@@ -323,7 +325,7 @@ def finalize(paths: DatasetPaths, jobs: list[SceneJob], cfg: GenerateConfig) -> 
     if cfg.output.views:  # issue 18: the per-split COCO files from the finished scenes' parts
         from scene_gen.views.writer import finalize_views
 
-        finalize_views(paths.root, paths.folder, jobs, lambda j: paths.done_marker(j).exists(), cfg.output.views)
+        finalize_views(paths.root, paths.folder, jobs, paths.done_marker, cfg.output.views)
     return points
 
 
