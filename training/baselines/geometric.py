@@ -9,8 +9,9 @@ support surfaces horizontal: a generated scene, a `tabletop fuse` output, or a s
    plane candidates, each refined to the median height of the points within `plane_distance`; candidates
    closer than `merge` are one surface. The support is the largest surface at least `min_table_height`
    above the lowest one (a table above the floor); when there is none, the lowest (a table top alone).
-3. Support footprint: the 2D convex hull of the support plane's inliers (objects occlude the table behind
-   them, so the hull, not the visible table, bounds the objects).
+3. Support footprint: the 2D convex hull of the largest connected patch (links < `support_radius`) of the
+   support plane's inliers (other patches are walls or furniture crossing the table's height; objects
+   occlude the table behind them, so the hull, not the visible table, bounds the objects).
 4. Object points: inside the footprint (grown by `footprint_margin`), higher than `plane_distance` above the
    support and lower than `max_object_height` above it.
 5. Euclidean clustering: connected components of object voxels closer than `cluster_radius`; components
@@ -44,6 +45,7 @@ class GeometricSettings:
     merge: plane candidates closer than this in height are one surface.
     min_table_height: the support is at least this above the lowest surface (else the lowest is).
     footprint_margin: the support's convex hull is grown by this in the plane.
+    support_radius: support-plane points closer than this (in xy) are one surface; the largest is the table.
     max_object_height: object points are lower than this above the support.
     cluster_radius: voxels closer than this belong to one instance.
     min_points: smallest instance, in voxels.
@@ -56,6 +58,7 @@ class GeometricSettings:
     merge: float = 0.05
     min_table_height: float = 0.3
     footprint_margin: float = 0.02
+    support_radius: float = 0.03
     max_object_height: float = 0.6
     cluster_radius: float = 0.015
     min_points: int = 30
@@ -132,8 +135,10 @@ def segment_geometric(coord: np.ndarray, settings: GeometricSettings = Geometric
     scores = np.zeros(0, np.float32)
     h = support_plane(vox[:, 2], s)
     if h is not None:
-        on_plane = np.abs(vox[:, 2] - h) < s.plane_distance
-        inside = _inside_hull(vox[:, :2], vox[on_plane, :2], s.footprint_margin)
+        on_plane = np.flatnonzero(np.abs(vox[:, 2] - h) < s.plane_distance)
+        comp = _components(vox[on_plane, :2], s.support_radius)  # the table, not walls crossing its height
+        table = on_plane[comp == np.argmax(np.bincount(comp))]
+        inside = _inside_hull(vox[:, :2], vox[table, :2], s.footprint_margin)
         rel = vox[:, 2] - h
         obj = np.flatnonzero(inside & (rel > s.plane_distance) & (rel < s.max_object_height))
         if len(obj):
