@@ -163,8 +163,8 @@ def _table(rows: dict, title: str) -> None:
     from scene_gen.grasping.trial import REASONS
 
     print(f"| {title} | grasps | sim success | analytic agreement (both judged) | agreement (all) | "
-          + " | ".join(REASONS) + " | analytic: cone / off_pad / load |")
-    print("|" + "---|" * (6 + len(REASONS)))
+          + " | ".join(REASONS) + " | analytic: cone / off_pad / load | sim holds, analytic not | analytic holds, sim not |")
+    print("|" + "---|" * (8 + len(REASONS)))
     for key in sorted(rows):
         rs = rows[key]
         n = len(rs)
@@ -176,7 +176,9 @@ def _table(rows: dict, title: str) -> None:
         a = Counter(getattr(r, "analytic_reason", "") for r in judged)
         ja = f"{agree / len(judged):.1%} of {len(judged)}" if judged else "-"
         print(f"| {key} | {n} | {succ / n:.1%} | {ja} | {agree_all / n:.1%} | " + " | ".join(str(c[k]) for k in REASONS)
-              + f" | {a['cone']} / {a['off_pad']} / {a['load']} |")
+              + f" | {a['cone']} / {a['off_pad']} / {a['load']} | "
+              + f"{sum(r.reason == 'success' and not r.analytic_holds for r in judged)} | "
+              + f"{sum(r.reason != 'success' and r.analytic_holds for r in judged)} |")
 
 
 def bench_fidelity(n: int, seed: int, settings: TrialSettings, gripper, geo) -> dict:

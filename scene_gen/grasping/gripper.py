@@ -148,7 +148,12 @@ def parse_gripper_xml(xml: str, assets: dict[str, bytes] | None = None, name: st
 
 @dataclass(frozen=True)
 class ParallelJawGripper:
-    """A parametric parallel-jaw gripper (defaults like a Franka Emika hand). Lengths in metres.
+    """A parametric parallel-jaw gripper (defaults: the Franka Emika hand). Lengths in metres.
+
+    Defaults and their sources (docs/grasping.md): 80 mm stroke and 70 N continuous grasp force
+    (Franka's hand datasheet: 140 N peak, 70 N continuous); 0.73 kg; pads 17 x 17 mm, the contact face of
+    the fingertip pad box `fingertip_pad_collision_1` (half size 0.0085 x 0.004 x 0.0085 m) of MuJoCo
+    Menagerie's franka_emika_panda model, made from Franka's CAD (the earlier default was 20 x 20 mm).
 
     Geometry in the grasp frame (origin at the TCP between the pads' centres, +z approach, +x closing):
     each pad is a box `pad_thickness` x `pad_width` x `pad_length` (x, y, z) whose inner face is at
@@ -176,8 +181,8 @@ class ParallelJawGripper:
     finger_length: float = 0.054
     finger_width: float = 0.02
     finger_thickness: float = 0.008
-    pad_length: float = 0.02
-    pad_width: float = 0.02
+    pad_length: float = 0.017
+    pad_width: float = 0.017
     pad_thickness: float = 0.004
     tip_length: float = 0.004
     palm_size: tuple[float, float, float] = (0.2, 0.06, 0.06)
