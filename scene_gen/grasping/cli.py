@@ -310,7 +310,7 @@ def _run_validate(args: argparse.Namespace) -> int:
         if args.grasps:
             poses, ids = read_grasps(args.grasps)
             if Path(args.grasps).suffix.lower() == ".npz":
-                seed = _stored_labels_seed(args, meta["gripper_hash"])
+                seed = _stored_labels_seed(args, meta["gripper_hash"], trial)
                 meta["seed"] = seed
             tasks = []
             for i, P in enumerate(poses):
@@ -363,8 +363,9 @@ def _run_validate(args: argparse.Namespace) -> int:
     return 0
 
 
-def _stored_labels_seed(args, current_hash: str) -> int:
-    """The trial seed of a scene's stored grasps.npz (or --seed); ConfigError when another gripper made them."""
+def _stored_labels_seed(args, current_hash: str, trial) -> int:
+    """The trial seed of a scene's stored grasps.npz (or --seed); ConfigError when another gripper made them,
+    a note on stderr when other trial settings did (the outcomes may then differ)."""
     from scene_gen.grasping.labels import read_scene_grasps, scalar
     from toolkit.errors import ConfigError
 
@@ -375,6 +376,12 @@ def _stored_labels_seed(args, current_hash: str) -> int:
     if stored_hash != current_hash:
         raise ConfigError(f"{args.grasps}: field 'gripper_hash' says gripper {stored_name!r} ({stored_hash[:12]}) made "
                           f"these grasps, but this run uses another one ({current_hash[:12]}); pass the same --gripper")
+    if "trial" in z:
+        from scene_gen.grasping.labels import trial_json
+
+        if str(scalar(z["trial"])) != trial_json(trial):
+            print(f"note: {args.grasps} was labelled with other trial settings (field 'trial'); outcomes may differ",
+                  file=sys.stderr)
     return _seed(args, stored_seed)
 
 

@@ -24,7 +24,7 @@ Files (`write_scene_grasps`), in the scene's sidecar folder:
                 contact_indices (C,) int64 / contact_offsets (G + 1,) int64: the cloud points between the
                 open pads at the grasp pose (grasp k: contact_indices[offsets[k]:offsets[k + 1]], indices into
                 the scene's TO-Scene cloud), gripper (str), gripper_hash (str, sha256 of its model),
-                trial_seed (int64), format / version.
+                trial_seed (int64), trial (str: the TrialSettings as JSON), format / version.
     grasps.csv  VGN-style: scene_id, qx, qy, qz, qw, x, y, z, width, label (1 success, 0 failure). Frame:
                 world metres; the quaternion is VGN's grasp frame (+z approach, fingers close along +y), i.e.
                 ours turned -90 degrees about z.
@@ -104,6 +104,7 @@ class SceneGrasps:
     gripper_hash: str
     trial_seed: int
     reason_names: tuple[str, ...]
+    trial: str = "{}"
     seconds: dict = field(default_factory=dict)
 
     def __len__(self) -> int:
@@ -116,7 +117,7 @@ class SceneGrasps:
                 "source": self.source, "source_names": np.array(LABEL_SOURCES), "score": self.score,
                 "contact_indices": self.contact_indices, "contact_offsets": self.contact_offsets,
                 "gripper": np.array(self.gripper), "gripper_hash": np.array(self.gripper_hash),
-                "trial_seed": np.array(self.trial_seed, np.int64)}
+                "trial_seed": np.array(self.trial_seed, np.int64), "trial": np.array(self.trial)}
 
     def summary(self) -> dict:
         """JSON-able counts: total, successes, per reason, and per class name (tried, success, rate)."""
@@ -333,6 +334,7 @@ def label_scene(scene, cloud, settings: LabelSettings = LabelSettings(), seed: i
         contact_indices=np.concatenate(contacts).astype(np.int64) if contacts else np.zeros(0, np.int64),
         contact_offsets=np.concatenate([[0], np.cumsum(lengths)]).astype(np.int64),
         gripper=model.name, gripper_hash=gripper_hash(model), trial_seed=trial_seed, reason_names=tuple(REASONS),
+        trial=trial_json(trial),
         seconds={"plan": t1 - t0, "trials": t2 - t1, "contacts": time.perf_counter() - t2})
 
 
@@ -345,6 +347,15 @@ def label_settings_of(cfg) -> LabelSettings:
 def label_scene_for_run(scene, cloud, cfg, seed: int) -> SceneGrasps:
     """`label_scene` as `tabletop generate` calls it: settings from cfg.grasps, the run's collision setting."""
     return label_scene(scene, cloud, label_settings_of(cfg), seed, collision=cfg.physics.collision)
+
+
+def trial_json(trial) -> str:
+    """The trial settings as canonical JSON text (stored in grasps.npz's `trial`)."""
+    import json
+
+    from toolkit.config import config_to_dict
+
+    return json.dumps(config_to_dict(trial), sort_keys=True)
 
 
 # ---------------------------------------------------------------------------------------- files
@@ -417,5 +428,5 @@ def read_scene_grasps(path: str | Path) -> dict[str, np.ndarray]:
 
 
 __all__ = ["GRASPS_CSV", "GRASPS_NPZ", "LABEL_SOURCES", "LabelSettings", "SceneGrasps", "between_pads", "grasps_csv",
-           "gripper_hash", "gripper_of", "label_scene", "label_scene_for_run", "label_settings_of", "read_scene_grasps", "sample_surface", "scalar", "vgn_quaternion",
+           "gripper_hash", "gripper_of", "label_scene", "label_scene_for_run", "label_settings_of", "read_scene_grasps", "sample_surface", "scalar", "trial_json", "vgn_quaternion",
            "write_scene_grasps"]

@@ -134,7 +134,7 @@ def test_relabelling_a_saved_scene_gives_the_same_bytes(labelled):
     assert npz_bytes(again.arrays()) == (side / "grasps.npz").read_bytes()
 
 
-def test_replaying_50_stored_grasps_reproduces_every_outcome(labelled, tmp_path):
+def test_replaying_50_stored_grasps_reproduces_every_outcome(labelled, tmp_path, capsys):
     """Done-when 2: `tabletop grasp validate --scene DIR/idN --grasps grasps.npz` gives the stored outcomes."""
     from scene_gen.grasping.labels import scalar
     from toolkit.cli.main import main
@@ -165,6 +165,12 @@ def test_replaying_50_stored_grasps_reproduces_every_outcome(labelled, tmp_path)
     assert {o["instance"] for o in res["meta"]["objects"]} >= set(g["instance"][pick].tolist())
     rows = list(csv.DictReader(out.with_suffix(".csv").open()))
     assert [r["success"] == "true" for r in rows] == g["success"][pick].tolist()
+    assert "other trial settings" not in capsys.readouterr().err
+    # other trial settings than the stored ones: replayed, with a note naming the file and the field
+    code = main(["grasp", "validate", "--scene", str(labelled / side.name), "--grasps", str(tmp_path / "some.npz"),
+                 "--trial", "hold_time=0.1"])
+    err = capsys.readouterr().err
+    assert code == 0 and "some.npz was labelled with other trial settings (field 'trial')" in err
 
 
 def test_replay_with_another_gripper_is_refused(labelled, capsys):
