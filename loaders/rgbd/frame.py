@@ -27,7 +27,13 @@ from pathlib import Path
 import numpy as np
 
 from loaders.rgbd.images import decode_depth, image_size, read_color, read_depth_png
-from loaders.rgbd.intrinsics import find_intrinsics_file, load_json, number, parse_intrinsics, resolve_intrinsics
+from loaders.rgbd.intrinsics import (
+    find_intrinsics_file,
+    load_json,
+    number,
+    parse_intrinsics,
+    resolve_intrinsics,
+)
 from loaders.rgbd.level import Level, LevelSettings, apply_level, find_level, fit_plane, smallest_rotation
 from toolkit.contracts import CameraIntrinsics
 from toolkit.errors import ContractError, FormatError
@@ -183,10 +189,10 @@ def frame_points(frame: RGBDFrame, level: bool = True, settings: LevelSettings |
     return FramePoints(xyz.astype(np.float32), color, pixel, (frame.intrinsics.height, frame.intrinsics.width), T, lev)
 
 
-def level_frame(xyz: np.ndarray, settings: LevelSettings = LevelSettings()) -> Level:
+def level_frame(xyz: np.ndarray, settings: LevelSettings | None = None) -> Level:
     """The levelling of one frame's (N, 3) camera-frame points (module docstring); LevelError without a
     support plane. `Level.T_world_from_trajectory` is T_world_from_camera."""
-    s = settings
+    s = settings or LevelSettings()
     xyz = np.asarray(xyz, np.float64)
     lev = find_level(xyz, np.eye(4)[None], s)
     biggest = max(lev.planes, key=lambda p: p.points)

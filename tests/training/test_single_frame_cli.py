@@ -11,7 +11,6 @@ instance image), and a rerun gives the same bytes.
 from __future__ import annotations
 
 import json
-from pathlib import Path
 
 import numpy as np
 import pytest

@@ -21,7 +21,14 @@ from pathlib import Path
 
 import numpy as np
 
-from loaders.rgbd.frame import FramePoints, RGBDFrame, frame_folder_pairs, frame_points, mask_image, read_frame
+from loaders.rgbd.frame import (
+    FramePoints,
+    RGBDFrame,
+    frame_folder_pairs,
+    frame_points,
+    mask_image,
+    read_frame,
+)
 from loaders.rgbd.level import LevelError, LevelSettings
 from toolkit.errors import FormatError
 from toolkit.io import write_bytes_atomic
