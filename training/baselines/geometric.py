@@ -9,7 +9,7 @@ support surfaces horizontal: a generated scene, a `tabletop fuse` output, or a s
    plane candidates, each refined to the median height of the points within `plane_distance`; candidates
    closer than `merge` are one surface. The support is the largest surface at least `min_table_height`
    above the lowest one (a table above the floor); when there is none, the lowest (a table top alone).
-3. Support footprint: the 2D convex hull of the largest connected patch (links < `support_radius`) of the
+3. Support footprint: the 2D convex hull of the largest connected patch (squares of `support_radius`) of the
    support plane's inliers (other patches are walls or furniture crossing the table's height; objects
    occlude the table behind them, so the hull, not the visible table, bounds the objects).
 4. Object points: inside the footprint (grown by `footprint_margin`), higher than `plane_distance` above the
@@ -45,7 +45,7 @@ class GeometricSettings:
     merge: plane candidates closer than this in height are one surface.
     min_table_height: the support is at least this above the lowest surface (else the lowest is).
     footprint_margin: the support's convex hull is grown by this in the plane.
-    support_radius: support-plane points closer than this (in xy) are one surface; the largest is the table.
+    support_radius: support-plane points in 8-connected squares of this size are one surface; the largest is the table.
     max_object_height: object points are lower than this above the support.
     cluster_radius: voxels closer than this belong to one instance.
     min_points: smallest instance, in voxels.
@@ -109,6 +109,20 @@ def _inside_hull(xy: np.ndarray, hull_pts: np.ndarray, margin: float) -> np.ndar
     return np.all(xy @ eq[:, :2].T + eq[:, 2] <= margin, axis=1)
 
 
+def _largest_patch(xy: np.ndarray, cell: float) -> np.ndarray:
+    """(M,) bool: the points of the largest 8-connected patch of occupied `cell`-sized squares."""
+    from scipy.ndimage import label
+
+    ij = np.floor((xy - xy.min(axis=0)) / cell).astype(np.int64)
+    grid = np.zeros(tuple(ij.max(axis=0) + 1), bool)
+    grid[ij[:, 0], ij[:, 1]] = True
+    labels, _ = label(grid, structure=np.ones((3, 3), bool))
+    lab = labels[ij[:, 0], ij[:, 1]]
+    counts = np.bincount(lab)  # points per patch (label 0 is never a point's)
+    counts[0] = 0
+    return lab == int(np.argmax(counts))
+
+
 def _components(pts: np.ndarray, radius: float) -> np.ndarray:
     """(M,) component label of each point (connected by distance < radius), labels 0..C-1."""
     from scipy.sparse import coo_matrix
@@ -136,8 +150,7 @@ def segment_geometric(coord: np.ndarray, settings: GeometricSettings = Geometric
     h = support_plane(vox[:, 2], s)
     if h is not None:
         on_plane = np.flatnonzero(np.abs(vox[:, 2] - h) < s.plane_distance)
-        comp = _components(vox[on_plane, :2], s.support_radius)  # the table, not walls crossing its height
-        table = on_plane[comp == np.argmax(np.bincount(comp))]
+        table = on_plane[_largest_patch(vox[on_plane, :2], s.support_radius)]  # not walls crossing its height
         inside = _inside_hull(vox[:, :2], vox[table, :2], s.footprint_margin)
         rel = vox[:, 2] - h
         obj = np.flatnonzero(inside & (rel > s.plane_distance) & (rel < s.max_object_height))
