@@ -4,7 +4,8 @@ Each object's world-frame mesh goes into its own Open3D RaycastingScene; for a v
 the object's projected bounding box (its 8 box corners, clipped to the image) are cast, with the very
 rays the renderer casts (`scene_gen.sensor.raycast`: through pixel centres at integer coordinates,
 OpenCV axes), so a visible pixel of the object (renderer instance id) is normally also an amodal one.
-The union with the visible mask is taken anyway, so `visible <= amodal` always holds (BOP's
+Given the clean instance and depth images of the view, only the pixels they leave open are cast (see
+`AmodalCaster.mask`); the visible pixels are always in the mask, so `visible <= amodal` holds (BOP's
 `px_count_visib <= px_count_all`).
 """
 
@@ -51,23 +52,25 @@ def _box_corners(element: SceneElement) -> np.ndarray:
     return corners @ T[:3, :3].T + T[:3, 3]
 
 
-def pixel_box(element: SceneElement, camera: Camera) -> tuple[int, int, int, int]:
-    """The pixel bounds (u0, v0, u1, v1), exclusive ends, of the element's bounding box in `camera`'s image;
-    the whole image when a corner lies behind the camera, (0, 0, 0, 0) when the box is out of view."""
+def pixel_box(element: SceneElement, camera: Camera) -> tuple[tuple[int, int, int, int], float]:
+    """The pixel bounds (u0, v0, u1, v1), exclusive ends, of the element's bounding box in `camera`'s image
+    (the whole image when a corner lies behind the camera, (0, 0, 0, 0) when the box is out of view), and
+    the largest z-depth (m) of the box's corners (no point of the element is farther)."""
     k = camera.intrinsics
     T = camera.T_camera_from_world
     pc = _box_corners(element) @ T[:3, :3].T + T[:3, 3]
+    zmax = float(pc[:, 2].max())
     if np.all(pc[:, 2] <= 1e-6):
-        return (0, 0, 0, 0)
+        return (0, 0, 0, 0), zmax
     if np.any(pc[:, 2] <= 1e-6):
-        return (0, 0, k.width, k.height)
+        return (0, 0, k.width, k.height), zmax
     u = k.fx * pc[:, 0] / pc[:, 2] + k.cx
     v = k.fy * pc[:, 1] / pc[:, 2] + k.cy
     u0, u1 = max(int(np.floor(u.min())) - 1, 0), min(int(np.ceil(u.max())) + 2, k.width)
     v0, v1 = max(int(np.floor(v.min())) - 1, 0), min(int(np.ceil(v.max())) + 2, k.height)
     if u0 >= u1 or v0 >= v1:
-        return (0, 0, 0, 0)
-    return (u0, v0, u1, v1)
+        return (0, 0, 0, 0), zmax
+    return (u0, v0, u1, v1), zmax
 
 
 class AmodalCaster:
@@ -83,31 +86,37 @@ class AmodalCaster:
                              o3d.core.Tensor(e.asset.faces.astype(np.uint32)))
             self._scenes[e.instance_id] = rs
 
-    def mask(self, instance_id: int, camera: Camera) -> AmodalMask:
-        """The object's amodal mask in `camera`'s view (rays as the renderer builds them)."""
-        box = pixel_box(self._objects[instance_id], camera)
+    def mask(self, instance_id: int, camera: Camera, instance: np.ndarray | None = None,
+             depth: np.ndarray | None = None) -> AmodalMask:
+        """The object's amodal mask in `camera`'s view (rays as the renderer builds them).
+
+        instance / depth: the full scene's clean (H, W) instance ids and z-depth (m) in this view, if known.
+        Then only the pixels whose answer they do not give are cast: a pixel showing the object is in the
+        mask; one where nothing was hit, or whose visible surface lies beyond the object's farthest box
+        corner (the object would be in front there, hence visible), is not."""
+        box, zmax = pixel_box(self._objects[instance_id], camera)
         u0, v0, u1, v1 = box
         if u1 <= u0 or v1 <= v0:
             return AmodalMask((0, 0, 0, 0), np.zeros((0, 0), bool))
         k = camera.intrinsics
-        uu, vv = np.meshgrid(np.arange(u0, u1, dtype=np.float64), np.arange(v0, v1, dtype=np.float64))
-        # the renderer's float32 ray factors: x = (u - cx) / fx, y = (v - cy) / fy
-        x = ((uu - k.cx) / k.fx).astype(np.float32).ravel()
-        y = ((vv - k.cy) / k.fy).astype(np.float32).ravel()
-        R = np.asarray(camera.T_world_from_camera[:3, :3], np.float32)
-        d = np.stack([x, y, np.ones_like(x)], axis=1) @ R.T
-        rays = np.empty((len(x), 6), np.float32)
-        rays[:, :3] = np.asarray(camera.T_world_from_camera[:3, 3], np.float32)
-        rays[:, 3:] = d
-        hit = self._scenes[instance_id].cast_rays(self._o3d.core.Tensor.from_numpy(rays))
-        m = np.isfinite(hit["t_hit"].numpy()).reshape(v1 - v0, u1 - u0)
+        m = np.zeros((v1 - v0, u1 - u0), bool)
+        if instance is None:
+            todo = np.ones_like(m)
+        else:
+            ids = instance[v0:v1, u0:u1]
+            m |= ids == instance_id
+            todo = (ids != instance_id) & (ids >= 0)
+            if depth is not None:
+                todo &= depth[v0:v1, u0:u1] <= zmax
+        rows, cols = np.nonzero(todo)
+        if len(rows):
+            # the renderer's float32 ray factors: x = (u - cx) / fx, y = (v - cy) / fy
+            x = ((cols + u0 - k.cx) / k.fx).astype(np.float32)
+            y = ((rows + v0 - k.cy) / k.fy).astype(np.float32)
+            R = np.asarray(camera.T_world_from_camera[:3, :3], np.float32)
+            rays = np.empty((len(x), 6), np.float32)
+            rays[:, :3] = np.asarray(camera.T_world_from_camera[:3, 3], np.float32)
+            rays[:, 3:] = np.stack([x, y, np.ones_like(x)], axis=1) @ R.T
+            hit = self._scenes[instance_id].cast_rays(self._o3d.core.Tensor.from_numpy(rays))
+            m[rows, cols] = np.isfinite(hit["t_hit"].numpy())
         return AmodalMask(box, m)
-
-
-def amodal_and_visible(caster: AmodalCaster, instance_id: int, camera: Camera,
-                       instance_image: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(amodal, visible) full-image bool masks of one object in one view; amodal includes visible."""
-    k = camera.intrinsics
-    visible = instance_image == instance_id
-    amodal = caster.mask(instance_id, camera).full(k.height, k.width) | visible
-    return amodal, visible

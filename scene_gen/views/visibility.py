@@ -85,21 +85,33 @@ def objects_in_views(scene: Scene, clean: tuple[RenderedView, ...],
     for i, (cv, mv) in enumerate(zip(clean, measured, strict=True)):
         k = cv.camera.intrinsics
         valid = mv.depth > 0
+        visible_count = np.bincount((cv.instance + 1).ravel(), minlength=2 + max((e.instance_id for e in scene.objects), default=0))
         row = []
         for e in scene.objects:
             iid = e.instance_id
-            visible = cv.instance == iid
-            m = caster.mask(iid, cv.camera)
-            if visible.any():  # amodal includes the visible pixels (whatever the cast box was)
-                full = m.full(k.height, k.width) | visible
+            m = caster.mask(iid, cv.camera, cv.instance, cv.depth)  # holds every visible pixel inside its box
+            u0, v0, u1, v1 = m.box
+            n_visible = int(visible_count[iid + 1])
+            visible = cv.instance[v0:v1, u0:u1] == iid
+            if int(visible.sum()) != n_visible:  # a visible pixel outside the box: work on the whole image
+                full_visible = cv.instance == iid
+                full = m.full(k.height, k.width) | full_visible
                 x, y, w, h = bbox_xywh(full)
                 m = AmodalMask((x, y, x + w, y + h), full[y:y + h, x:x + w].copy())
-            amodal = m.full(k.height, k.width)
-            row.append(ObjectInView(iid, i, m, px_all=int(amodal.sum()), px_visib=int(visible.sum()),
-                                    px_valid=int((amodal & valid).sum()), bbox_obj=bbox_xywh(amodal),
-                                    bbox_visib=bbox_xywh(visible)))
+                u0, v0, u1, v1 = m.box
+                visible = full_visible[v0:v1, u0:u1]
+            amodal = m.mask
+            row.append(ObjectInView(iid, i, m, px_all=int(amodal.sum()), px_visib=n_visible,
+                                    px_valid=int((amodal & valid[v0:v1, u0:u1]).sum()),
+                                    bbox_obj=_shifted(bbox_xywh(amodal), u0, v0),
+                                    bbox_visib=_shifted(bbox_xywh(visible), u0, v0)))
         out.append(tuple(row))
     return tuple(out)
+
+
+def _shifted(box: list[int], du: int, dv: int) -> list[int]:
+    """A crop's [x, y, w, h] in image pixels ([-1] * 4 stays)."""
+    return box if box[0] < 0 else [box[0] + du, box[1] + dv, box[2], box[3]]
 
 
 def views_seeing_points(xyz: np.ndarray, clean: tuple[RenderedView, ...], tolerance: float = 0.01,
