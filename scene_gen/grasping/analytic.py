@@ -3,16 +3,24 @@
 From the contacts between each finger's pads and the object at the end of closing (before the lift),
 `check_grasp` decides from rigid-body statics alone whether the grasp should hold:
 
-    force closure  the line between the two contact patches' centres lies inside both friction cones
-                   (half-angle atan(mu) about each patch's inward normal, mu the configured pad-object
+    force closure  some line through a contact point of each finger lies inside both friction cones
+                   (half-angle atan(mu) about each contact's inward normal, mu the configured pad-object
                    friction): the two squeezing forces can then cancel with friction to spare (the
-                   antipodal condition of Nguyen 1988 for two soft-finger contacts).
-    on the pad     each patch's centre lies inside the gripper's common pad region (its offset from the
-                   region's centre, divided by the region's half-size, is `centring`; > 1: the object
-                   is held by a pad's edge or by the finger beside it).
+                   antipodal condition of Nguyen 1988 for two soft-finger contacts; over all pairs of
+                   the patches' contact points, so a flat face held by a flat pad passes wherever the
+                   patches overlap).
+    on the pad     each patch's centre lies inside the gripper's common pad region, clear of its edge
+                   (its offset from the region's centre, divided by the region's half-size, is
+                   `centring`; above `edge` (default 1: outside the region) -> off the pad. Contacts
+                   right at the pad's edge (centring 0.98-1) are where the check and the simulation
+                   disagree most: a curved object touching the edge there rolls off in simulation
+                   though it passes the cone and load tests, while a flat face resting on the edge
+                   holds, so no edge threshold below 1 separates them; docs/grasping.md has the counts).
     load           the squeeze F (the measured normal force per finger) carries the object's weight: with
                    the weight's component across the closing axis W_t, its torque about the closing
-                   axis T_a and its torque across it T_p (about the midpoint of the patches, d apart),
+                   axis T_a and its torque across it T_p (about the midpoint of the patches, d apart;
+                   the weight taken at gravity plus the protocol's peak lift acceleration, as the trial
+                   passes it),
                    load = W_t / (2 mu F) + T_a / (2 mu_t F) + T_p / (mu F d) <= 1 (a linear,
                    conservative bound on the soft fingers' limit surfaces; mu_t: torsional friction, m).
 
@@ -33,11 +41,14 @@ ANALYTIC_REASONS: tuple[str, ...] = ("", "cone", "off_pad", "load")
 @dataclass(frozen=True)
 class ContactPatch:
     """One finger's contact with the object: force-weighted centre (3,) and unit inward normal (3,)
-    (pointing from the pad into the object), world frame, and its total normal force (N)."""
+    (pointing from the pad into the object), world frame, its total normal force (N), and its contact
+    points (K, 3) and their normals (K, 3)."""
 
     centre: np.ndarray
     normal: np.ndarray
     force: float
+    points: np.ndarray | None = None
+    normals: np.ndarray | None = None
 
 
 @dataclass(frozen=True)
@@ -65,12 +76,27 @@ def patch(points: np.ndarray, normals: np.ndarray, forces: np.ndarray) -> Contac
     c = (points * w[:, None]).sum(0) / w.sum()
     n = (normals * w[:, None]).sum(0)
     n = n / max(np.linalg.norm(n), 1e-12)
-    return ContactPatch(c, n, float(np.maximum(np.asarray(forces, np.float64), 0).sum()))
+    nn = normals / np.maximum(np.linalg.norm(normals, axis=1, keepdims=True), 1e-12)
+    return ContactPatch(c, n, float(np.maximum(np.asarray(forces, np.float64), 0).sum()), points, nn)
+
+
+def _cone_angle(left: ContactPatch, right: ContactPatch) -> float:
+    """min over pairs of contact points (left i, right j) of the larger angle between the line i-j and
+    the two inward normals (the left pad pushes along -u into the object, the right one along +u)."""
+    pl = left.points if left.points is not None else left.centre[None]
+    nl = left.normals if left.normals is not None else left.normal[None]
+    pr = right.points if right.points is not None else right.centre[None]
+    nr = right.normals if right.normals is not None else right.normal[None]
+    u = pl[:, None, :] - pr[None, :, :]
+    u = u / np.maximum(np.linalg.norm(u, axis=2, keepdims=True), 1e-12)
+    a_l = np.arccos(np.clip(np.einsum("ik,ijk->ij", nl, -u), -1, 1))
+    a_r = np.arccos(np.clip(np.einsum("jk,ijk->ij", nr, u), -1, 1))
+    return float(np.maximum(a_l, a_r).min())
 
 
 def check_grasp(left: ContactPatch, right: ContactPatch, mu: float, mu_torsion: float, mass: float,
                 com: np.ndarray, gravity: np.ndarray, T_world_from_grasp: np.ndarray,
-                pad_y: tuple[float, float], pad_z: tuple[float, float]) -> AnalyticResult:
+                pad_y: tuple[float, float], pad_z: tuple[float, float], edge: float = 1.0) -> AnalyticResult:
     """The analytic verdict for the two patches (world frame) of a grasp whose frame is
     `T_world_from_grasp` (4, 4) at that moment; `pad_y`, `pad_z`: the common pad region in the grasp
     frame (m); `com` (3,): the object's centre of mass; `gravity` (3,) m/s^2; `mass` kg."""
@@ -80,17 +106,15 @@ def check_grasp(left: ContactPatch, right: ContactPatch, mu: float, mu_torsion: 
     if d < 1e-9:
         return AnalyticResult(False, "cone", float(np.pi), limit, float("inf"), float("inf"))
     u = axis / d  # from the right patch to the left one
-    # the left pad pushes along -u into the object, the right one along +u
-    ang_l = float(np.arccos(np.clip(left.normal @ -u, -1, 1)))
-    ang_r = float(np.arccos(np.clip(right.normal @ u, -1, 1)))
-    cone = max(ang_l, ang_r)
+    cone = _cone_angle(left, right)
     T = np.asarray(T_world_from_grasp, np.float64)
     Rinv, t = T[:3, :3].T, T[:3, 3]
     yc, zc = 0.5 * (pad_y[0] + pad_y[1]), 0.5 * (pad_z[0] + pad_z[1])
     hy, hz = max(0.5 * (pad_y[1] - pad_y[0]), 1e-6), max(0.5 * (pad_z[1] - pad_z[0]), 1e-6)
     centring = 0.0
-    for p in (left, right):
-        q = Rinv @ (p.centre - t)
+    for p in (left, right):  # the patch's extent: the plain mean of its contact points (not force-weighted,
+        # which leans to one corner of a flat face when the pad is a little tilted)
+        q = Rinv @ ((p.points.mean(axis=0) if p.points is not None else p.centre) - t)
         centring = max(centring, abs(q[1] - yc) / hy, abs(q[2] - zc) / hz)
     F = max(min(left.force, right.force), 1e-9)
     W = mass * np.asarray(gravity, np.float64)
@@ -102,7 +126,7 @@ def check_grasp(left: ContactPatch, right: ContactPatch, mu: float, mu_torsion: 
     load = W_t / (2 * max(mu, 1e-9) * F) + T_a / (2 * max(mu_torsion, 1e-9) * F) + T_p / (max(mu, 1e-9) * F * d)
     if cone > limit:
         reason = "cone"
-    elif centring > 1.0:
+    elif centring > edge:
         reason = "off_pad"
     elif load > 1.0:
         reason = "load"

@@ -244,10 +244,11 @@ def _gripper_penetration(sim: GraspSim) -> tuple[float, str]:
     return float(max(-dist[k], 0.0)), what
 
 
-def analytic_now(sim: GraspSim, target: int) -> AnalyticResult | None:
+def analytic_now(sim: GraspSim, target: int, settings: TrialSettings | None = None) -> AnalyticResult | None:
     """The analytic check (`scene_gen.grasping.analytic.check_grasp`) of the current contacts between
-    the pads and object `target`, at the configured pad-object friction; None without contacts on
-    both sides."""
+    the pads and object `target`, at the configured pad-object friction, the weight taken at gravity
+    plus the protocol's peak acceleration (a minimum-jerk lift of h in T peaks at 5.77 h / T^2; a
+    shake of amplitude A at f Hz at A (2 pi f)^2); None without contacts on both sides."""
     import mujoco
 
     d, m = sim.data, sim.model
@@ -270,8 +271,13 @@ def analytic_now(sim: GraspSim, target: int) -> AnalyticResult | None:
     pr = patch(*(np.array([x[j] for x in sides["r"]]) for j in range(3)))
     pad = sides["l"][0][3]
     b = sim.obj_body[target]
+    g = 9.81
+    if settings is not None:
+        g += 10 / np.sqrt(3) * settings.lift_height / settings.lift_time ** 2
+        if settings.shake and settings.shake_cycles:
+            g = max(g, float(np.hypot(9.81, settings.shake_amplitude * (2 * np.pi * settings.shake_frequency) ** 2)))
     return check_grasp(pl, pr, float(m.geom_friction[pad, 0]), float(m.geom_friction[pad, 1]), float(m.body_subtreemass[b]),
-                       d.xipos[b].copy(), np.array([0.0, 0.0, -9.81]), _base_pose(sim), sim.geometry.pad_y,
+                       d.xipos[b].copy(), np.array([0.0, 0.0, -g]), _base_pose(sim), sim.geometry.pad_y,
                        sim.geometry.pad_z)
 
 
@@ -437,7 +443,7 @@ def run_trial(sim: GraspSim, T_world_from_grasp: np.ndarray, target: int | None 
         why = "stalled" if stalled else f"were still closing after {settings.close_time:g} s"
         return result(MISSED, f"the fingers {why} without touching the target", closed_gap=closed_gap)
     held = sim.world.objects[target].name
-    ana = analytic_now(sim, target)
+    ana = analytic_now(sim, target, settings)
     if ana is not None:
         akw = dict(analytic_holds=ana.holds, analytic_reason=ana.reason, cone_angle=ana.cone_angle,
                    centring=ana.centring, load=ana.load)

@@ -39,6 +39,9 @@ def test_a_patch_beyond_the_pad_is_off_pad():
     left, right = _patches(offset=(0.0, 0.006))
     r = check_grasp(left, right, 1.0, 0.01, 0.1, np.array([0, 0, 0.006]), G, np.eye(4), PAD_Y, PAD_Z)
     assert r.centring == pytest.approx(0.006 / 0.0085) and r.holds
+    left, right = _patches(offset=(0.0, 0.0083))  # on the pad's edge (98 % of its half-size off centre)
+    r = check_grasp(left, right, 1.0, 0.01, 0.1, np.array([0, 0, 0.0083]), G, np.eye(4), PAD_Y, PAD_Z, edge=0.95)
+    assert r.reason == "off_pad"
     left, right = _patches(offset=(0.0, 0.010))
     r = check_grasp(left, right, 1.0, 0.01, 0.1, np.array([0, 0, 0.01]), G, np.eye(4), PAD_Y, PAD_Z)
     assert r.reason == "off_pad" and r.centring == pytest.approx(0.010 / 0.0085)
