@@ -8,7 +8,7 @@
     segment        (N,)   int64     training ids of the label map (ignore_index where unlabelled)
     instance       (N,)   int64     instance ids (0 background, -1 unlabelled)
     grasp_pose     (G, 4, 4) float32  T_world_from_grasp (TCP between the pads, +z approach, +x closing)
-    grasp_width    (G,)   float32   object width between the pads at planning (m; NaN for fallback grasps)
+    grasp_width    (G,)   float32   object width between the pads at planning (m; the opening for fallback grasps)
     grasp_label    (G,)   float32   1.0 lifted in the MuJoCo trial, 0.0 not
     grasp_reason   (G,)   int64     index into `reason_names` (grasps.npz)
     grasp_instance (G,)   int64     the object the grasp was meant for (an `instance` id)

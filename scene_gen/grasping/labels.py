@@ -9,7 +9,7 @@ Both check each candidate against the points with the gripper's measured finger/
 (`GripperGeometry`, the real finger geometry as MuJoCo measures it). Candidates of the two sources
 are interleaved best first; an object with fewer than `min_per_object` surviving candidates is topped
 up with seeded jittered copies of its own candidates (source "jitter") or, without any, top-down
-grasps over its mesh centre (source "fallback"): these are meant to give failures as well as successes.
+grasps over its mesh centre (source "fallback", width = the gripper's opening): these are meant to give failures as well as successes.
 Every candidate is then tried with MuJoCo (`scene_gen.grasping.validate`) in the scene's settled world
 (`scene_gen.grasping.scene_model.scene_world`, the same world `tabletop grasp validate --scene` builds).
 
@@ -65,6 +65,7 @@ class LabelSettings:
         min_per_object: and at least this many per object.
         mesh_points: points sampled on each object's true mesh.
         antipodal_samples: first contacts sampled per object and source by the planner.
+        approach_angles: approach directions tried per antipodal pair (planner; 2: from above and from the side).
         jitter_position / jitter_angle: size (m, rad) of the seeded perturbations that top up objects.
         gripper: a gripper spec file (`scene_gen.grasping.mjcf_gripper`), "" = the parametric parallel jaw.
     """
@@ -72,7 +73,8 @@ class LabelSettings:
     per_scene: int = 200
     min_per_object: int = 5
     mesh_points: int = 3000
-    antipodal_samples: int = 40
+    antipodal_samples: int = 30
+    approach_angles: int = 2
     jitter_position: float = 0.015
     jitter_angle: float = 0.35
     gripper: str = ""
@@ -251,7 +253,12 @@ def _object_candidates(obj, mask: np.ndarray, xyz: np.ndarray, obstacles, geomet
     T = obj.T_world_from_object
     pts = sample_surface(obj.asset.vertices, obj.asset.faces, settings.mesh_points, make_rng(seed, "mesh_points", iid))
     pts = pts @ T[:3, :3].T + T[:3, 3]
-    others = obstacles[0][obstacles[1] != iid]
+    # only obstacles the gripper can reach while grasping this object (the planner's collision checks look
+    # within geometry.radius + pregrasp + clearance of a candidate's TCP, which lies near the object)
+    reach = geometry.radius + planner.pregrasp_distance + planner.clearance + 0.1
+    lo, hi = pts.min(axis=0) - reach, pts.max(axis=0) + reach
+    near = (obstacles[1] != iid) & np.all((obstacles[0] >= lo) & (obstacles[0] <= hi), axis=1)
+    others = obstacles[0][near]
     lists = []
     for src, target in ((0, pts), (1, xyz[mask])):
         if len(target) < 10:
@@ -275,7 +282,7 @@ def _object_candidates(obj, mask: np.ndarray, xyz: np.ndarray, obstacles, geomet
         else:
             top = float(pts[:, 2].max())
             centre = pts.mean(axis=0)
-            merged += [(P, 3, float("nan"), 0.0) for P in _fallback(centre, top, want, rng)]
+            merged += [(P, 3, float(geometry.opening), 0.0) for P in _fallback(centre, top, want, rng)]
     return merged
 
 
@@ -303,7 +310,7 @@ def label_scene(scene, cloud, settings: LabelSettings = LabelSettings(), seed: i
     xyz = np.asarray(cloud.xyz, np.float64)
     inst = np.asarray(cloud.instance, np.int64)
     objects = list(scene.objects)
-    planner = PlannerSettings(antipodal_samples=settings.antipodal_samples, seed=derive_seed(seed, "grasp_labels"),
+    planner = PlannerSettings(antipodal_samples=settings.antipodal_samples, approach_angles=settings.approach_angles, seed=derive_seed(seed, "grasp_labels"),
                               max_candidates=max(settings.min_per_object, math.ceil(settings.per_scene / max(len(objects), 1))))
     want = planner.max_candidates
     rows = []  # (pose, source, width, score, instance, class_id, target)
