@@ -76,7 +76,7 @@ def bench_single(n: int, settings: TrialSettings, gripper, geo) -> None:
 
 
 def bench_clutter(scenes: int, seed: int, collision: str, settings: TrialSettings, gripper, geo,
-                  preset: str = "vanilla", table: bool = False) -> None:
+                  preset: str = "vanilla", table: bool = False, per_object: int = 5) -> None:
     from scene_gen.dataset.config import resolve_generate_config
     from scene_gen.grasping.planner import PlannerSettings, plan_scene
     from scene_gen.grasping.scene_model import scene_world
@@ -108,7 +108,7 @@ def bench_clutter(scenes: int, seed: int, collision: str, settings: TrialSetting
         inst.append(np.zeros(X.size, int))
         plans = plan_scene(np.concatenate(xyz), np.concatenate(inst), geo, PlannerSettings(seed=seed),
                            support_height=built.scene.table_top_height)
-        tasks = [(sw.world.index_of(i), c.pose) for i, plan in plans.items() for c in plan.candidates[:5]]
+        tasks = [(sw.world.index_of(i), c.pose) for i, plan in plans.items() for c in plan.candidates[:per_object]]
         sim = build_sim(sw.world, gripper, geo, settings.sim)
         c0, w0 = time.process_time(), time.perf_counter()
         for target, pose in tasks:
@@ -249,6 +249,7 @@ def main() -> None:
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--collision", default="convex", help="scene collision geometry: convex, auto or a CoACD preset")
     ap.add_argument("--trial", nargs="*", default=[], metavar="KEY=VALUE", help="TrialSettings overrides")
+    ap.add_argument("--per-object", type=int, default=5, help="planned grasps tried per object in clutter")
     ap.add_argument("--fidelity", type=int, default=0, metavar="N",
                     help="only the fidelity run: N single-object grasps, then --crowd-scenes crowd scenes, with tables")
     args = ap.parse_args()
@@ -263,7 +264,8 @@ def main() -> None:
     if args.fidelity:
         bench_fidelity(args.fidelity, args.seed, settings, gripper, geo)
         if args.crowd_scenes:
-            bench_clutter(args.crowd_scenes, args.seed, args.collision, settings, gripper, geo, "crowd", table=True)
+            bench_clutter(args.crowd_scenes, args.seed, args.collision, settings, gripper, geo, "crowd", table=True,
+                          per_object=args.per_object)
         return
     print("physics checks:")
     physics_checks(settings, gripper, geo)
