@@ -154,6 +154,10 @@ def test_the_planner_plans_for_the_mjcf_gripper(two_finger):
     ({"ctrl_open": "wide"}, "ctrl_open"),
     ({"grasp_frame": {"axes": {"approach": "z", "closing": "z"}}}, "grasp_frame"),
     ({"colour": "red"}, "unknown field"),
+    ({"squeeze_force": 50, "force_limit": 40}, "squeeze_force"),
+    ({"squeeze_force": -5}, "squeeze_force"),
+    ({"pads": {"colours": ["pad_a"]}}, "pads"),
+    ({"pads": {"bodies": ["base"]}}, "at least two geoms"),
 ])
 def test_bad_specs_name_the_field(change, message, tmp_path):
     (tmp_path / "two_finger.xml").write_text(TWO_FINGER_XML)
