@@ -198,3 +198,21 @@ def test_a_broken_grasps_file_names_the_file_and_field(tmp_path, labelled):
     write_npz_atomic(tmp_path / "off.npz", g)
     with pytest.raises(FormatError, match=r"off\.npz: field 'contact_offsets'"):
         read_scene_grasps(tmp_path / "off.npz")
+
+
+def test_a_second_run_with_two_workers_writes_the_same_bytes(labelled, tmp_path):
+    from scene_gen.dataset.config import resolve_generate_config
+    from scene_gen.dataset.runner import generate_dataset
+
+    cfg = resolve_generate_config("vanilla", None, (*GRASP_SCENES, "grasps.enabled=true"))
+    generate_dataset(tmp_path, 2, seed=11, cfg=cfg, progress=False, workers=2)
+    for side in _sides(labelled):
+        other = tmp_path / side.relative_to(labelled)
+        for name in ("grasps.npz", "grasps.csv", "scene.json"):
+            assert (other / name).read_bytes() == (side / name).read_bytes(), name
+
+
+def test_default_run_writes_no_grasps(grasp_dataset):
+    assert not list(grasp_dataset.glob("sidecar/*/*/grasps.*"))
+    assert all("grasps" not in json.loads(p.read_text()) for p in grasp_dataset.glob("sidecar/*/*/scene.json"))
+    assert "grasps" not in json.loads((grasp_dataset / "dataset_card.json").read_text())
