@@ -216,3 +216,25 @@ def test_default_run_writes_no_grasps(grasp_dataset):
     assert not list(grasp_dataset.glob("sidecar/*/*/grasps.*"))
     assert all("grasps" not in json.loads(p.read_text()) for p in grasp_dataset.glob("sidecar/*/*/scene.json"))
     assert "grasps" not in json.loads((grasp_dataset / "dataset_card.json").read_text())
+
+
+def test_mesh_results_record_the_mass_friction_gripper_and_trial_used(tmp_path):
+    import trimesh
+
+    from scene_gen.grasping.frames import grasp_pose
+    from scene_gen.grasping.labels import gripper_hash, gripper_of
+    from toolkit.cli.main import main
+
+    box = trimesh.creation.box((0.05, 0.05, 0.1))
+    box.export(tmp_path / "box.obj")
+    np.save(tmp_path / "g.npy", np.stack([grasp_pose([0, 0, 0.07], (0, 0, -1), (1, 0, 0))]))
+    out = tmp_path / "r.json"
+    code = main(["grasp", "validate", "--mesh", str(tmp_path / "box.obj"), "--grasps", str(tmp_path / "g.npy"),
+                 "--mass", "0.45", "--friction", "0.35", "--trial", "lift_height=0.1", "--out", str(out)])
+    assert code == 0
+    meta = json.loads(out.read_text())["meta"]
+    assert [(o["mass"], o["friction"]) for o in meta["objects"]] == [(0.45, 0.35)]
+    assert meta["gripper"] == "parallel_jaw" and meta["gripper_hash"] == gripper_hash(gripper_of("")[0])
+    assert meta["trial"]["lift_height"] == 0.1 and meta["seed"] == 0
+    rows = list(csv.DictReader(out.with_suffix(".csv").open()))
+    assert rows[0]["success"] == ("true" if rows[0]["reason"] == "success" else "false")
