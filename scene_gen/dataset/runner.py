@@ -396,7 +396,8 @@ def prepare_output(root: Path, record: dict[str, Any], paths: DatasetPaths, over
             old = json.loads(run_file.read_text())
         except (OSError, ValueError) as exc:
             raise OutputError(f"{run_file} is unreadable ({exc}); pass --overwrite to start over") from exc
-        diff = settings_diff(old if isinstance(old, dict) else {}, record, RUN_KEYS)
+        diff = settings_diff(old if isinstance(old, dict) else {}, record, RUN_KEYS,
+                             defaults={"config": config_to_dict(GenerateConfig())})
         if diff:
             raise OutputError(f"{root} holds a run with other settings ({describe_diff(diff)}; earlier -> now, from "
                               f"{run_file}); pass --overwrite to replace that run, or --out another folder")

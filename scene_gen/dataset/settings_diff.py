@@ -32,15 +32,24 @@ def _leaves(value: Any, prefix: str) -> dict[str, Any]:
     return {prefix: value}
 
 
-def settings_diff(old: dict[str, Any], new: dict[str, Any], keys: tuple[str, ...] = RUN_KEYS) -> list[tuple[str, Any, Any]]:
+def settings_diff(old: dict[str, Any], new: dict[str, Any], keys: tuple[str, ...] = RUN_KEYS,
+                  defaults: dict[str, Any] | None = None) -> list[tuple[str, Any, Any]]:
     """(dotted key, old value, new value) for every leaf of `keys` that differs between two run records;
-    a key present on one side only is shown as (absent) on the other. Empty when the runs agree."""
+    a key present on one side only is shown as (absent) on the other. Empty when the runs agree.
+
+    `defaults`: a record of the default settings. A setting the old record lacks (it was written before the
+    setting existed) whose new value is its default is no difference: new settings default to what the
+    generator did before them (e.g. `output.views` none, `grasps.enabled` false), so such a run resumes."""
     old, new = _as_json(old), _as_json(new)  # tuples read back from run.json are lists
     a = {k: v for key in keys for k, v in _leaves(old.get(key, _ABSENT), key).items()}
     b = {k: v for key in keys for k, v in _leaves(new.get(key, _ABSENT), key).items()}
+    base = {k: v for key in keys for k, v in _leaves(_as_json(defaults).get(key, _ABSENT), key).items()} \
+        if defaults is not None else {}
     out = []
     for k in sorted(set(a) | set(b)):
         va, vb = a.get(k, _ABSENT), b.get(k, _ABSENT)
+        if va is _ABSENT and k in base and base[k] == vb and not any(k.startswith(o + ".") for o in a):
+            continue
         if va != vb:
             out.append((k, va, vb))
     return out
