@@ -199,3 +199,13 @@ def test_bop_depth_is_the_measured_depth_in_mm(run):
         bop = _png(folder / "depth" / f"{int(view):06d}.png").astype(np.float64) * cams[view]["depth_scale"]
         ours = _png(frames / "depth" / f"{int(view):06d}.png").astype(np.float64) / scale * 1000
         assert np.allclose(bop, ours, atol=1e-9) and bop.max() > 0
+
+
+def test_visibility_alone_writes_the_sidecar_and_no_views(tmp_path):
+    cfg = resolve_generate_config("vanilla", None, (*SMALL, "output.visibility=true"))
+    generate_dataset(tmp_path / "ds", 1, 7, cfg, progress=False)
+    assert not (tmp_path / "ds" / "views").exists()
+    rec = _records(tmp_path / "ds")[0]
+    assert sorted(k for k in rec["files"] if k not in ("cloud", "scene")) == ["visibility"]
+    assert [r["instance_id"] for r in rec["visibility"]] == [o["instance_id"] for o in rec["objects"]]
+    assert "Visibility (" in (tmp_path / "ds" / "README.md").read_text()
