@@ -27,6 +27,7 @@ from scene_gen.fusion.frames import FRAMES_FILE, FRAMES_FORMAT, FRAMES_VERSION
 from scene_gen.fusion.rgbd_images import encode_depth
 from scene_gen.views.png import encode_png
 from toolkit.contracts import RenderedView
+from toolkit.errors import ContractError
 from toolkit.io import json_dumps
 
 LABELS_FILE = "labels.json"
@@ -68,7 +69,8 @@ def write_scene_frames(folder: Path, measured: tuple[RenderedView, ...], clean: 
     entries, labels, files = [], [], []
     for i, (mv, cv) in enumerate(zip(measured, clean, strict=True)):
         if mv.camera.intrinsics != k:
-            raise ValueError(f"view {i} has intrinsics {mv.camera.intrinsics}, view 0 {k}: one camera per folder")
+            raise ContractError(f"{folder}: view {i} has intrinsics {mv.camera.intrinsics}, view 0 {k}; a frames folder "
+                                "holds one camera model")
         rel = {sub: f"{sub}/{i:06d}.png" for sub in ("color", "depth", "depth_clean", "instance", "semantic")}
         files += [put(folder / rel["color"], fast_png(mv.color)),
                   put(folder / rel["depth"], fast_png(encode_depth(mv.depth, scale, f"view {i}"))),
