@@ -22,7 +22,6 @@ every run (`finalize_bop`), which then writes each finished scene's scene_gt.jso
 
 from __future__ import annotations
 
-import json
 import os
 from pathlib import Path
 from typing import Any
@@ -160,7 +159,3 @@ def finalize_bop(root: Path, vroot: Path, records: list[tuple[Any, dict[str, Any
     files.append(write_json_atomic(models / "models_info.json", info))
     files.append(write_json_atomic(models / "obj_ids.json", {str(obj_ids[n]): n for n in names}))
     return files
-
-
-def read_json(path: Path) -> Any:
-    return json.loads(Path(path).read_text())
