@@ -83,6 +83,7 @@ def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     p.add_argument("--sidecars", required=True, help="folder of sidecar scene folders (id*/scene.npz + scene.json)")
     p.add_argument("--scenes", type=int, default=30)
+    p.add_argument("--centre", action="store_true", help="table-centred frames (loaders.rgbd.frame centre=True)")
     p.add_argument("--views", type=int, nargs="+", default=[0, 3])
     p.add_argument("--models", nargs="+", default=["objects", "geometric"])
     p.add_argument("--touch", type=float, default=0.01)
@@ -117,7 +118,7 @@ def main(argv=None) -> int:
     for sidecar in sidecars:
         for name, scene, record, view in frames_of(sidecar, args.views):
             frame = RGBDFrame(view.color, view.depth, view.camera.intrinsics, name)
-            pts = frame_points(frame)
+            pts = frame_points(frame, centre=args.centre)
             gt_inst = view.instance.ravel()[pts.pixel].astype(np.int64)
             sem = view.semantic.ravel()[pts.pixel].astype(np.int64)
             gt_sem = np.where(np.isin(sem, list(table)), OBJECT, sem)
@@ -140,6 +141,7 @@ def main(argv=None) -> int:
                     matches[m][key].append(match_scene(gt_sem, g, idx, off, classes, pred.scores, cfg, name))
         print(f"{sidecar.name}: {counts['frames']} frames so far", file=sys.stderr, flush=True)
     result = {"frames": counts["frames"], "scenes": len(sidecars), "views": args.views, "counts": counts,
+              "centre": args.centre,
               "level_failures": level_fail, "models": {}}
     for m in args.models:
         rep = {k: evaluate_instances(v, cfg) for k, v in matches[m].items()}
@@ -150,7 +152,7 @@ def main(argv=None) -> int:
     if args.out:
         from toolkit.io import write_json_atomic
 
-        write_json_atomic(args.out, result)
+        write_json_atomic(args.out, json.loads(json.dumps(result).replace("NaN", "null")))
     return 0
 
 

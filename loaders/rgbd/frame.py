@@ -16,6 +16,11 @@ visible, else the table top) at `plane_height`, as `tabletop fuse` does; the cue
 One change for single frames (`level_frame`): when several support surfaces are seen, the tilt comes
 from the LARGEST one (refitted on the full cloud) and only the height from the lowest: a frame often sees
 a small, far, noisy strip of floor beside a large table top, whose normal is better by degrees.
+x, y stay the camera's (the camera above x = y = 0, its heading kept), as `fuse` keeps the trajectory's.
+`centre=True` instead puts the table's inliers (the largest surface at least 0.3 m above the lowest,
+else the largest) at x = y = 0, as generated scenes are centred; measured on 12 frames of 6 unseen
+scenes it LOWERED the `objects` model's AP50 (0.63 camera-centred, 0.47 table-centred, 0.27 centred on
+the largest surface), so it is off by default (`benchmarks/bench_single_frames.py --centre`).
 """
 
 from __future__ import annotations
@@ -173,8 +178,10 @@ def is_frame_folder(folder: str | os.PathLike[str]) -> bool:
     return p.is_dir() and (p / "color").is_dir() and (p / "depth").is_dir()
 
 
-def frame_points(frame: RGBDFrame, level: bool = True, settings: LevelSettings | None = None) -> FramePoints:
-    """The frame's valid pixels as points, levelled (module docstring) unless `level` is False.
+def frame_points(frame: RGBDFrame, level: bool = True, settings: LevelSettings | None = None,
+                 centre: bool = False) -> FramePoints:
+    """The frame's valid pixels as points, levelled (module docstring) unless `level` is False; `centre`:
+    the table's median at x = y = 0 (`level_frame`).
 
     LevelError (a FormatError) when levelling finds no support plane; the caller names the frame."""
     pixel, xyz = backproject(frame.depth, frame.intrinsics)
@@ -183,35 +190,46 @@ def frame_points(frame: RGBDFrame, level: bool = True, settings: LevelSettings |
     color = frame.color.reshape(-1, 3)[pixel]
     T, lev = np.eye(4), None
     if level:
-        lev = level_frame(xyz, settings or LevelSettings())
+        lev = level_frame(xyz, settings or LevelSettings(), centre)
         T = lev.T_world_from_trajectory
         xyz, _ = apply_level(T, xyz)
     return FramePoints(xyz.astype(np.float32), color, pixel, (frame.intrinsics.height, frame.intrinsics.width), T, lev)
 
 
-def level_frame(xyz: np.ndarray, settings: LevelSettings | None = None) -> Level:
+def level_frame(xyz: np.ndarray, settings: LevelSettings | None = None, centre: bool = False) -> Level:
     """The levelling of one frame's (N, 3) camera-frame points (module docstring); LevelError without a
-    support plane. `Level.T_world_from_trajectory` is T_world_from_camera."""
+    support plane. `Level.T_world_from_trajectory` is T_world_from_camera. `centre`: also shift x, y so
+    the median of the table's inliers (module docstring) is at the origin."""
     s = settings or LevelSettings()
     xyz = np.asarray(xyz, np.float64)
     lev = find_level(xyz, np.eye(4)[None], s)
     biggest = max(lev.planes, key=lambda p: p.points)
-    if len(lev.planes) < 2 or biggest is lev.planes[0]:
-        return lev
-    n, d = biggest.normal, biggest.d
-    for _ in range(2):  # refit the largest plane on the full-resolution cloud
-        mask = np.abs(xyz @ n + d) < s.distance
-        if mask.sum() < 3:
-            return lev
-        n, d = fit_plane(xyz[mask])
-        if d < 0:  # the normal towards the camera (at the origin: n . 0 + d > 0)
-            n, d = -n, -d
-    low = lev.plane  # the lowest surface refitted by find_level: its inliers give the height
-    floor = np.abs(xyz @ low.normal + low.d) < s.distance
-    h = float(np.median(xyz[floor] @ n)) if floor.any() else float(-low.d)
-    T = np.eye(4)
-    T[:3, :3] = smallest_rotation(n)
-    T[2, 3] = s.plane_height - h
+    T = lev.T_world_from_trajectory
+    n, d = lev.plane.normal, lev.plane.d
+    if len(lev.planes) >= 2 and biggest is not lev.planes[0]:
+        n, d = biggest.normal, biggest.d
+        for _ in range(2):  # refit the largest plane on the full-resolution cloud
+            mask = np.abs(xyz @ n + d) < s.distance
+            if mask.sum() < 3:
+                break
+            n, d = fit_plane(xyz[mask])
+            if d < 0:  # the normal towards the camera (at the origin: n . 0 + d > 0)
+                n, d = -n, -d
+        else:
+            low = lev.plane  # the lowest surface refitted by find_level: its inliers give the height
+            floor = np.abs(xyz @ low.normal + low.d) < s.distance
+            h = float(np.median(xyz[floor] @ n)) if floor.any() else float(-low.d)
+            T = np.eye(4)
+            T[:3, :3] = smallest_rotation(n)
+            T[2, 3] = s.plane_height - h
+    if centre:  # on the table: the largest surface 0.3 m or more above the lowest, else the largest
+        low_h = lev.planes[0].height
+        tables = [p for p in lev.planes if p.height > low_h + 0.3]
+        top = max(tables or list(lev.planes), key=lambda p: p.points)
+        on = np.abs(xyz @ top.normal + top.d) < 2 * s.distance
+        if on.any():
+            T = T.copy()
+            T[:2, 3] -= np.median(xyz[on] @ T[:3, :3].T[:, :2] + T[:2, 3], axis=0)
     return replace(lev, T_world_from_trajectory=T)
 
 

@@ -132,3 +132,15 @@ def test_mask_image_puts_values_at_pixels():
     img = mask_image(pts, values)
     assert img.dtype == np.uint16 and img[5:9, 10:20].ravel().tolist() == values.tolist()
     assert img.sum() == values.sum()
+
+
+def test_centre_puts_the_table_at_the_origin():
+    k = CameraIntrinsics(160, 120, 120.0, 120.0, 79.5, 59.5)
+    T = look_at(np.array([0.1, -0.9, 1.5]), np.array([0.0, 0.1, 0.75]))
+    depth = _render_planes(T, k, 0.75, 0.5)
+    frame = RGBDFrame(np.zeros((k.height, k.width, 3), np.uint8), depth, k)
+    kept, centred = frame_points(frame), frame_points(frame, centre=True)
+    table = np.abs(centred.xyz[:, 2] - 0.75) < 0.005
+    assert table.sum() > 1000 and np.allclose(np.median(centred.xyz[table, :2], axis=0), 0.0, atol=1e-3)
+    shift = centred.xyz - kept.xyz  # a pure shift in x, y
+    assert np.allclose(shift, shift[0], atol=1e-5) and abs(shift[0, 2]) < 1e-6
