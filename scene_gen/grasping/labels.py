@@ -142,7 +142,8 @@ def gripper_hash(model) -> str:
     """sha256 of everything in a GripperModel that shapes a trial (XML, assets, frames, limits)."""
     h = hashlib.sha256()
     for part in (model.name, model.xml, model.root_body, model.actuator, repr(model.ctrl_open), repr(model.ctrl_close),
-                 ",".join(model.pad_geoms), repr(model.force_limit), repr(model.pad_friction)):
+                 ",".join(model.pad_geoms), repr(model.force_limit), repr(model.pad_friction),
+                 repr(model.servo_kp), repr(model.squeeze_force)):
         h.update(part.encode())
         h.update(b"\0")
     h.update(np.asarray(model.T_root_from_grasp, np.float64).tobytes())
