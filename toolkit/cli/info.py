@@ -92,6 +92,20 @@ def _probe_all(probes: dict[str, str], timeout: float = 60.0) -> dict[str, tuple
     return results
 
 
+def _torch_without_cuda(version: str | None) -> bool:
+    """True when the installed torch is a CPU-only build: its version says `+cpu`, or its library folder
+    holds no CUDA runtime (libtorch_cuda / libc10_cuda). Decided from files, without importing torch."""
+    if version is None:
+        return False
+    if version.endswith("+cpu"):
+        return True
+    try:
+        files = md.files("torch") or []
+    except md.PackageNotFoundError:
+        return False
+    return not any("libtorch_cuda" in str(f) or "libc10_cuda" in str(f) for f in files)
+
+
 def _version(dist: str) -> str | None:
     try:
         return md.version(dist)
@@ -103,7 +117,12 @@ def collect(probe_rendering: bool = True) -> dict[str, Any]:
     """Everything `tabletop info` reports, as a JSON-able dict."""
     versions = {d: v for d in PACKAGES if (v := _version(d)) is not None}
     names = [n for n in _PROBES if probe_rendering or n in ("raycast (open3d, no GL)", "torch")]
+    torch_build = _torch_without_cuda(versions.get("torch"))
+    if torch_build:  # a CPU-only wheel has no CUDA to find: no need to spend 2 s importing torch
+        names.remove("torch")
     probed = _probe_all({n: _PROBES[n] for n in names})
+    if torch_build:
+        probed["torch"] = (True, "False")
     o3d_ok, o3d_cuda = probed["raycast (open3d, no GL)"]
     torch_ok, torch_cuda = probed["torch"]
     extras = {
