@@ -22,6 +22,7 @@ objects become void (predictions on them count neither way).
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import itertools
 import json
 import os
@@ -84,6 +85,8 @@ def main(argv=None) -> int:
     p.add_argument("--sidecars", required=True, help="folder of sidecar scene folders (id*/scene.npz + scene.json)")
     p.add_argument("--scenes", type=int, default=30)
     p.add_argument("--centre", action="store_true", help="table-centred frames (loaders.rgbd.frame centre=True)")
+    p.add_argument("--true-pose", action="store_true", help="diagnostic: place each frame with the renderer's own "
+                   "camera pose (the scene's world frame, table-centred) instead of levelling it")
     p.add_argument("--views", type=int, nargs="+", default=[0, 3])
     p.add_argument("--models", nargs="+", default=["objects", "geometric"])
     p.add_argument("--touch", type=float, default=0.01)
@@ -118,7 +121,11 @@ def main(argv=None) -> int:
     for sidecar in sidecars:
         for name, scene, record, view in frames_of(sidecar, args.views):
             frame = RGBDFrame(view.color, view.depth, view.camera.intrinsics, name)
-            pts = frame_points(frame, centre=args.centre)
+            pts = frame_points(frame, centre=args.centre, level=not args.true_pose)
+            if args.true_pose:
+                T = np.asarray(view.camera.T_world_from_camera, np.float64)
+                world = (pts.xyz.astype(np.float64) @ T[:3, :3].T + T[:3, 3]).astype(np.float32)
+                pts = dataclasses.replace(pts, xyz=world, T_world_from_camera=T)
             gt_inst = view.instance.ravel()[pts.pixel].astype(np.int64)
             sem = view.semantic.ravel()[pts.pixel].astype(np.int64)
             gt_sem = np.where(np.isin(sem, list(table)), OBJECT, sem)
@@ -141,7 +148,7 @@ def main(argv=None) -> int:
                     matches[m][key].append(match_scene(gt_sem, g, idx, off, classes, pred.scores, cfg, name))
         print(f"{sidecar.name}: {counts['frames']} frames so far", file=sys.stderr, flush=True)
     result = {"frames": counts["frames"], "scenes": len(sidecars), "views": args.views, "counts": counts,
-              "centre": args.centre,
+              "centre": args.centre, "true_pose": args.true_pose,
               "level_failures": level_fail, "models": {}}
     for m in args.models:
         rep = {k: evaluate_instances(v, cfg) for k, v in matches[m].items()}
