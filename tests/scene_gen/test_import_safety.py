@@ -134,7 +134,7 @@ def test_cli_refuses_outside_files_unless_allowed(tmp_path):
     _mug(tmp_path / "other" / "b.stl")
     manifest = _manifest(tmp_path / "m.csv", [("mug/a.stl", "mug"), ("../other/b.stl", "mug")])
     base = [sys.executable, "-m", "toolkit", "assets", "import", str(src), "--manifest", str(manifest),
-            "--collision", "none", "--quiet"]
+            "--collision", "none", "--no-progress"]  # --quiet would hide the summary read below
     res = subprocess.run([*base, "--out", str(tmp_path / "lib")], capture_output=True, text=True, timeout=300)
     assert res.returncode == 0, res.stderr
     assert "imported 1, skipped 1" in res.stdout and "outside SRC" in res.stdout
