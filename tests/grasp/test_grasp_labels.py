@@ -200,6 +200,7 @@ def test_a_broken_grasps_file_names_the_file_and_field(tmp_path, labelled):
         read_scene_grasps(tmp_path / "off.npz")
 
 
+@pytest.mark.slow  # worker-count independence of generate is also checked in test_generate_runs
 def test_a_second_run_with_two_workers_writes_the_same_bytes(labelled, tmp_path):
     from scene_gen.dataset.config import resolve_generate_config
     from scene_gen.dataset.runner import generate_dataset

@@ -45,6 +45,7 @@ def vanilla_d435():
     return _scan("vanilla", 123)
 
 
+@pytest.mark.slow  # 848x480 fusion + quality metric twice: about a minute; `make check-full`
 def test_noisy_scan_accuracy_and_completeness(vanilla_d435):
     """Acceptance 1: median accuracy <= 2 mm, completeness >= 90 % of the surface seen by >= 2 views."""
     cfg, scene, renderer, views = vanilla_d435
@@ -60,6 +61,7 @@ def test_noisy_scan_accuracy_and_completeness(vanilla_d435):
     assert np.median(cloud.distance[obj]) < 0.001
 
 
+@pytest.mark.slow
 def test_completeness_notices_missing_surface(vanilla_d435):
     """The metric is not vacuous: dropping every object point lowers it by the objects' share of the surface."""
     cfg, scene, renderer, views = vanilla_d435
