@@ -22,6 +22,8 @@ or `$TABLETOP_PROGRESS_EVERY` seconds (a log that wants a line per scene sets it
 from __future__ import annotations
 
 import argparse
+import contextlib
+import functools
 import os
 import sys
 import time
@@ -212,3 +214,17 @@ def say(args: argparse.Namespace, *parts: object, file: IO[str] | None = None) -
     """print(*parts) unless `--quiet`."""
     if not getattr(args, "quiet", False):
         print(*parts, file=file if file is not None else sys.stdout)
+
+
+def quietable(func):
+    """A command's `run(args)` that honours `--quiet` by discarding what it prints (stdout and stderr). Its
+    errors still reach the user: the CLI's guard prints them after the command has returned."""
+
+    @functools.wraps(func)
+    def run(args: argparse.Namespace):
+        if not getattr(args, "quiet", False):
+            return func(args)
+        with open(os.devnull, "w") as sink, contextlib.redirect_stdout(sink), contextlib.redirect_stderr(sink):
+            return func(args)
+
+    return run

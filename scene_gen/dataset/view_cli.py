@@ -61,6 +61,7 @@ import numpy as np
 
 from scene_gen.dataset.scene_ref import is_dataset_root, listing, normalise_scene_id, scene_ids_under
 from toolkit.errors import ConfigError, ContractError, FormatError, OutputError
+from toolkit.progress import quietable
 
 if TYPE_CHECKING:  # pragma: no cover
     from loaders.toscene import TosceneScene
@@ -490,4 +491,5 @@ def register_view(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--no-views", action="store_true", help="no re-rendered images (camera poses are still shown)")
     p.add_argument("--max-views", type=_non_negative_int, default=None, metavar="N",
                    help="re-render images for the first N views only (default: all)")
-    p.set_defaults(func=run_view)
+    p.add_argument("--quiet", "-q", action="store_true", help="print nothing but errors")
+    p.set_defaults(func=quietable(run_view))

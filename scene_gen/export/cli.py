@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import argparse
 
+from toolkit.progress import quietable
+
 
 def _run_export(args: argparse.Namespace) -> int:
     from scene_gen.assets.collision import preset as decomposition_preset
@@ -38,4 +40,5 @@ def register_export(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--preset", default="fast", help="MJCF: CoACD quality preset fast|default|fine (default fast)")
     p.add_argument("--cache", default=None, metavar="DIR",
                    help="MJCF: convex decomposition cache root (default $TABLETOP_CACHE/coacd)")
-    p.set_defaults(func=_run_export)
+    p.add_argument("--quiet", "-q", action="store_true", help="print nothing but errors")
+    p.set_defaults(func=quietable(_run_export))

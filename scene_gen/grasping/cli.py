@@ -30,6 +30,8 @@ import json
 import sys
 from pathlib import Path
 
+from toolkit.progress import add_progress_flags, quietable
+
 GRIPPER_HELP = "gripper spec file (YAML/JSON) of an MJCF gripper; default: the parametric parallel jaw"
 
 
@@ -435,8 +437,11 @@ def _run_dataset(args, gripper, geometry, trial, out, meta) -> int:
         classes = tuple(c.strip() for c in args.classes.split(",") if c.strip())
         if not classes:
             raise ConfigError("--classes must be graspable, all, or a comma-separated list of class names")
-    ev = evaluate_scenes(refs, gripper, geometry, _planner(args), trial, workers=args.workers, seed=_seed(args),
-                         classes=classes, predictions=args.instances)
+    from toolkit.progress import progress, progress_mode
+
+    with progress(total=len(refs), desc="grasp", unit="scene", mode=progress_mode(args)) as bar:
+        ev = evaluate_scenes(refs, gripper, geometry, _planner(args), trial, workers=args.workers, seed=_seed(args),
+                             classes=classes, predictions=args.instances, progress=lambda _name: bar.update(1))
     print(ev.table("class"))
     print()
     print(ev.table("group"))
@@ -490,7 +495,8 @@ def register_grasp(sub: argparse._SubParsersAction) -> None:
     pl.add_argument("--instance", type=int, action="append", default=[], help="plan only this instance id (repeatable)")
     pl.add_argument("--save", default=None, metavar="FILE.rrd", help="also write a rerun recording of the cloud and grasps")
     _common(pl)
-    pl.set_defaults(func=_run_plan)
+    add_progress_flags(pl)
+    pl.set_defaults(func=quietable(_run_plan))
 
     va = gsub.add_parser("validate", help="validate grasps in MuJoCo (a mesh, a scene, or a whole dataset)")
     va.add_argument("--mesh", default=None, help="a single mesh file (any format trimesh reads)")
@@ -518,4 +524,5 @@ def register_grasp(sub: argparse._SubParsersAction) -> None:
     va.add_argument("--scenes", type=int, default=None, help="--dataset: only the first N scenes")
     va.add_argument("--classes", default="graspable", help="--dataset: graspable (default), all, or a comma list")
     _common(va)
-    va.set_defaults(func=_run_validate)
+    add_progress_flags(va)
+    va.set_defaults(func=quietable(_run_validate))

@@ -6,6 +6,8 @@ import argparse
 import json
 from pathlib import Path
 
+from toolkit.progress import quietable
+
 
 def _run(args: argparse.Namespace) -> int:
     from scene_gen.sensor.report import format_report, report_for, write_report
@@ -46,4 +48,5 @@ def register_sensor_report(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--roi", type=float, default=0.4, help="central region of interest, share of width and height")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("overrides", nargs="*", metavar="KEY=VALUE", help="noise fields to override")
-    p.set_defaults(func=_run)
+    p.add_argument("--quiet", "-q", action="store_true", help="print nothing but errors (the files are still written)")
+    p.set_defaults(func=quietable(_run))
