@@ -46,6 +46,7 @@ from scene_gen.dataset.bookkeeping import (
     TIMING,
     dataset_card,
     reason_kind,
+    sha256_of,
     write_card,
     write_records,
     write_thumbnails,
@@ -300,10 +301,13 @@ def write_scene(result: SceneResult, cfg: GenerateConfig, run_seed: int, preset:
     return time.perf_counter() - t0
 
 
-def finalize(paths: DatasetPaths, jobs: list[SceneJob], cfg: GenerateConfig) -> Counter[str]:
-    """Split lists and class means from every finished scene (rewritten whole, atomically).
+def finalize(paths: DatasetPaths, jobs: list[SceneJob], cfg: GenerateConfig) -> tuple[Counter[str], dict[str, str]]:
+    """Split lists and class means from every finished scene (rewritten whole, atomically), and the run-level
+    view files (COCO per split, BOP models and object ids) when `output.views` asks for them.
 
-    Reads each finished cloud once; returns its points per class name (for the dataset card).
+    Reads each finished cloud once; returns (its points per class name, {run-level view file relative to the
+    root: sha256}) for the dataset card: those files belong to no one scene, so the per-scene manifest cannot
+    list them.
     """
     by_split: dict[str, list[str]] = defaultdict(list)
     sizes: dict[int, list[np.ndarray]] = defaultdict(list)
@@ -325,8 +329,11 @@ def finalize(paths: DatasetPaths, jobs: list[SceneJob], cfg: GenerateConfig) -> 
     if cfg.output.views:  # issue 18: the per-split COCO files from the finished scenes' parts
         from scene_gen.views.writer import finalize_views
 
-        finalize_views(paths.root, paths.folder, jobs, paths.done_marker, cfg.output.views)
-    return points
+        written = finalize_views(paths.root, paths.folder, jobs, paths.done_marker, cfg.output.views)
+        run_files = {f.relative_to(paths.root).as_posix(): sha256_of(f) for f in sorted(written)
+                     if f.is_file() and f.name != "scene_gt.json"}  # scene_gt.json: in its scene's manifest entry
+        return points, run_files
+    return points, {}
 
 
 # ----------------------------------------------------------------------------------------- the run
@@ -498,9 +505,11 @@ def _generate_locked(root: Path, num_scenes: int, seed: int, cfg: GenerateConfig
     finally:
         bar.close()
     try:
-        point_histogram = finalize(paths, jobs, cfg)
+        point_histogram, run_view_files = finalize(paths, jobs, cfg)
         write_records(root, paths, jobs, failures)
         card = dataset_card(paths, jobs, record, _versions(), point_histogram)
+        if run_view_files:
+            card["view_files"] = run_view_files
         card["thumbnails"] = write_thumbnails(root, paths, jobs)  # DIR/thumbnails.png, linked from README.md
         write_card(root, card)
     except OutputError as exc:

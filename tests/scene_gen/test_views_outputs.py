@@ -92,6 +92,15 @@ def test_manifest_hashes_every_view_file(run):
         assert on_disk and set(on_disk) <= {v["path"] for v in views.values()}
         for v in views.values():
             assert hashlib.sha256((run / v["path"]).read_bytes()).hexdigest() == v["sha256"]
+    # the run-level files (COCO per split, BOP models and object ids) are hashed in the dataset card
+    card = json.loads((run / "dataset_card.json").read_text())["view_files"]
+    listed = {e["files"][k]["path"] for e in lines for k in e["files"]}
+    everything = {p.relative_to(run).as_posix() for p in (run / "views").rglob("*") if p.is_file()}
+    listed = {p for p in listed if p.startswith("views/")}
+    assert everything == listed | set(card) and not listed & set(card)
+    assert any(k.endswith(".json") and "/coco/" in f"/{k}" for k in card) and any("/models/" in k for k in card)
+    for rel, digest in card.items():
+        assert hashlib.sha256((run / rel).read_bytes()).hexdigest() == digest
 
 
 def test_frames_hold_labels_and_clean_depth(run):
