@@ -49,6 +49,27 @@ OUTPUT_ERRNOS = frozenset({errno.ENOSPC, errno.EDQUOT, errno.EFBIG, errno.EROFS,
                            errno.EMFILE, errno.ENFILE, errno.EIO, errno.ENOTDIR, errno.EISDIR, errno.ENAMETOOLONG})
 
 
+def check_output_file(path: str | os.PathLike[str], suffix: str, option: str) -> Path:
+    """Refuse an output file path that cannot be written, before any work; nothing is created here.
+
+    ConfigError when its suffix is not `suffix` (".png", ".rrd", ...), OutputError when it is a folder or its
+    nearest existing parent is not a writable folder. `option` ("--png") names the flag in the messages.
+    """
+    from toolkit.errors import ConfigError
+
+    path = Path(path)
+    if path.suffix.lower() != suffix:
+        raise ConfigError(f"{option} {path}: expected a {suffix} file name")
+    if path.is_dir():
+        raise OutputError(f"{option} {path}: is a folder; expected a {suffix} file path")
+    parent = path.parent
+    while not parent.exists() and parent != parent.parent:
+        parent = parent.parent
+    if not parent.is_dir() or not os.access(parent, os.W_OK | os.X_OK):
+        raise OutputError(f"{option} {path}: cannot write under {parent} (not a writable folder)")
+    return path
+
+
 def output_error(path: str | os.PathLike[str], exc: OSError) -> OutputError:
     """The one-line OutputError for an OS error while writing `path` ('cannot write P: No space left on device')."""
     return OutputError(f"cannot write {path}: {exc.strerror or exc}")

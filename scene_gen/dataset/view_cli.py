@@ -60,7 +60,8 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from scene_gen.dataset.scene_ref import is_dataset_root, listing, normalise_scene_id, scene_ids_under
-from toolkit.errors import ConfigError, ContractError, FormatError, OutputError
+from toolkit.errors import ConfigError, ContractError, FormatError
+from toolkit.io import check_output_file
 from toolkit.progress import quietable
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -412,15 +413,7 @@ def log_view(rec: Any, inputs: ViewInputs, max_views: int | None = None) -> View
 
 def check_save_path(path: Path) -> None:
     """Refuse a --save path that cannot be written, before any work (nothing is created here)."""
-    if path.suffix.lower() != ".rrd":
-        raise ConfigError(f"--save {path}: expected a .rrd file name")
-    if path.is_dir():
-        raise OutputError(f"--save {path}: is a folder; expected a .rrd file path")
-    parent = path.parent
-    while not parent.exists() and parent != parent.parent:
-        parent = parent.parent
-    if not parent.is_dir() or not os.access(parent, os.W_OK | os.X_OK):
-        raise OutputError(f"--save {path}: cannot write under {parent} (not a writable folder)")
+    check_output_file(path, ".rrd", "--save")
 
 
 def _non_negative_int(text: str) -> int:

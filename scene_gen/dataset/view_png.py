@@ -19,7 +19,8 @@ from pathlib import Path
 
 import numpy as np
 
-from toolkit.errors import ConfigError, FormatError, OutputError
+from toolkit.errors import FormatError
+from toolkit.io import check_output_file
 
 #: Views shown when --max-views is not given.
 DEFAULT_VIEWS = 3
@@ -27,15 +28,7 @@ DEFAULT_VIEWS = 3
 
 def check_png_path(path: Path) -> None:
     """Refuse a --png path that cannot be written, before any work (nothing is created here)."""
-    if path.suffix.lower() != ".png":
-        raise ConfigError(f"--png {path}: expected a .png file name")
-    if path.is_dir():
-        raise OutputError(f"--png {path}: is a folder; expected a .png file path")
-    parent = path.parent
-    while not parent.exists() and parent != parent.parent:
-        parent = parent.parent
-    if not parent.is_dir() or not os.access(parent, os.W_OK | os.X_OK):
-        raise OutputError(f"--png {path}: cannot write under {parent} (not a writable folder)")
+    check_output_file(path, ".png", "--png")
 
 
 def spread_indices(total: int, count: int) -> list[int]:

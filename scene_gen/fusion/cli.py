@@ -17,7 +17,6 @@ without a support plane is an error (exit 2) and nothing is written.
 from __future__ import annotations
 
 import argparse
-import os
 from dataclasses import replace
 from pathlib import Path
 
@@ -29,7 +28,8 @@ from scene_gen.fusion.frameset import FrameSet
 from scene_gen.fusion.level import Level, LevelError, LevelSettings
 from scene_gen.fusion.tsdf import TsdfSettings
 from toolkit.cli.args import positive
-from toolkit.errors import ConfigError, FormatError, OutputError
+from toolkit.errors import ConfigError, FormatError
+from toolkit.io import check_output_file
 from toolkit.progress import add_progress_flags, progress_mode, say
 
 __all__ = ["TRANSFORM_KEY", "FuseResult", "fuse_frames", "fuse_frames_report", "register_fuse", "run_fuse"]
@@ -40,15 +40,7 @@ TRANSFORM_KEY = "T_world_from_trajectory"
 
 def _check_output(path: Path, suffix: str, option: str) -> None:
     """Refuse an output that cannot be written, before any work (nothing is created here)."""
-    if path.suffix.lower() != suffix:
-        raise ConfigError(f"{option} {path}: expected a {suffix} file name")
-    if path.is_dir():
-        raise OutputError(f"{option} {path}: is a folder; expected a {suffix} file path")
-    parent = path.parent
-    while not parent.exists() and parent != parent.parent:
-        parent = parent.parent
-    if not parent.is_dir() or not os.access(parent, os.W_OK | os.X_OK):
-        raise OutputError(f"{option} {path}: cannot write under {parent} (not a writable folder)")
+    check_output_file(path, suffix, option)
 
 
 def _matrix_text(T: np.ndarray) -> str:
