@@ -8,28 +8,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from toolkit.contracts import Camera, CameraIntrinsics
-from toolkit.errors import ContractError
-
-
-def look_at(eye: np.ndarray, target: np.ndarray, up: np.ndarray | tuple[float, float, float] = (0.0, 0.0, 1.0)) -> np.ndarray:
-    """T_world_from_camera (4x4 float64) of an OpenCV camera at `eye` whose +z axis points at `target`.
-
-    The camera's +y (image down) is as close to world -`up` as the viewing direction allows.
-    """
-    eye = np.asarray(eye, np.float64)
-    z = np.asarray(target, np.float64) - eye
-    norm = np.linalg.norm(z)
-    if norm < 1e-9:
-        raise ContractError("look_at: eye and target coincide")
-    z /= norm
-    x = np.cross(z, np.asarray(up, np.float64))
-    if np.linalg.norm(x) < 1e-9:
-        raise ContractError("look_at: viewing direction is parallel to the up vector")
-    x /= np.linalg.norm(x)
-    y = np.cross(z, x)
-    T = np.eye(4)
-    T[:3, 0], T[:3, 1], T[:3, 2], T[:3, 3] = x, y, z, eye
-    return T
+from toolkit.vis.splat import look_at  # noqa: F401 - the one OpenCV look-at pose, re-exported
 
 
 @dataclass(frozen=True)
