@@ -34,12 +34,12 @@ import numpy as np
 import torch
 from torch.utils.data import Dataset
 
+from loaders.grasps_npz import GRASPS_FORMAT, read_grasps_npz  # noqa: F401 - GRASPS_FORMAT re-exported
 from loaders.label_maps import LoaderLabelMap, get_label_map
 from loaders.toscene import read_scene
 from toolkit.conventions import IGNORE_LABEL
 from toolkit.errors import FormatError
 
-GRASPS_FORMAT = "tabletop.scene_grasps"  # scene_gen.grasping.labels writes it (loaders do not import scene_gen)
 POINT_KEYS = ("coord", "color", "segment", "instance")
 GRASP_KEYS = ("grasp_pose", "grasp_width", "grasp_label", "grasp_reason", "grasp_instance")
 
@@ -70,32 +70,9 @@ def grasp_scenes(root: str | os.PathLike[str], split: str | None = None) -> list
 
 
 def read_grasp_arrays(path: str | os.PathLike[str], points: int | None = None) -> dict[str, np.ndarray]:
-    """The arrays of a grasps.npz, checked; FormatError naming the file and the field that is wrong.
-    `points`: the cloud's point count (contact indices must index it)."""
-    path = Path(path)
-    try:
-        with np.load(path, allow_pickle=False) as z:
-            a = {k: z[k] for k in z.files}
-    except (OSError, ValueError) as exc:
-        raise FormatError(f"{path}: cannot read grasps ({exc})") from exc
-    fmt = np.asarray(a.get("format", ""))
-    if fmt.size != 1 or fmt.reshape(-1)[0].item() != GRASPS_FORMAT:
-        raise FormatError(f"{path}: field 'format' must be {GRASPS_FORMAT!r}")
-    for key in ("pose", "width", "instance", "success", "reason", "contact_indices", "contact_offsets"):
-        if key not in a:
-            raise FormatError(f"{path}: missing field {key!r}")
-    g = len(a["pose"])
-    if a["pose"].shape != (g, 4, 4):
-        raise FormatError(f"{path}: field 'pose' must be (G, 4, 4), got {a['pose'].shape}")
-    for key in ("width", "instance", "success", "reason"):
-        if a[key].shape != (g,):
-            raise FormatError(f"{path}: field {key!r} must be ({g},) like pose, got {a[key].shape}")
-    off, idx = a["contact_offsets"], a["contact_indices"]
-    if off.shape != (g + 1,) or off[0] != 0 or off[-1] != len(idx) or np.any(np.diff(off) < 0):
-        raise FormatError(f"{path}: field 'contact_offsets' must be ({g + 1},), non-decreasing from 0 to {len(idx)}")
-    if points is not None and len(idx) and (idx.min() < 0 or idx.max() >= points):
-        raise FormatError(f"{path}: field 'contact_indices' must index the scene's {points} cloud points")
-    return a
+    """The arrays of a grasps.npz, checked (`loaders.grasps_npz.read_grasps_npz`); FormatError naming the file
+    and the field that is wrong. `points`: the cloud's point count (contact indices must index it)."""
+    return read_grasps_npz(path, points)
 
 
 class GraspSceneDataset(Dataset):

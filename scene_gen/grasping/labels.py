@@ -43,11 +43,11 @@ from pathlib import Path
 
 import numpy as np
 
-from toolkit.errors import ConfigError, FormatError
+from loaders.grasps_npz import GRASPS_FORMAT, read_grasps_npz
+from toolkit.errors import ConfigError
 from toolkit.io import write_npz_atomic, write_text_atomic
 from toolkit.seeding import derive_seed, make_rng
 
-GRASPS_FORMAT = "tabletop.scene_grasps"
 GRASPS_VERSION = 1
 GRASPS_NPZ = "grasps.npz"
 GRASPS_CSV = "grasps.csv"
@@ -409,30 +409,9 @@ REQUIRED = ("pose", "instance", "success", "reason", "reason_names", "contact_in
 
 
 def read_scene_grasps(path: str | Path) -> dict[str, np.ndarray]:
-    """The arrays of a grasps.npz; FormatError naming the file and the field when one is missing or wrong."""
-    path = Path(path)
-    try:
-        with np.load(path, allow_pickle=False) as z:
-            arrays = {k: z[k] for k in z.files}
-    except (OSError, ValueError) as exc:
-        raise FormatError(f"{path}: cannot read grasps ({exc})") from exc
-    if "format" not in arrays or np.asarray(arrays["format"]).size != 1 or scalar(arrays["format"]) != GRASPS_FORMAT:
-        raise FormatError(f"{path}: field 'format' must be {GRASPS_FORMAT!r}")
-    for key in REQUIRED:
-        if key not in arrays:
-            raise FormatError(f"{path}: missing field {key!r}")
-    g = len(arrays["pose"])
-    if arrays["pose"].shape != (g, 4, 4):
-        raise FormatError(f"{path}: field 'pose' must be (G, 4, 4), got {arrays['pose'].shape}")
-    for key in ("instance", "success", "reason"):
-        if arrays[key].shape != (g,):
-            raise FormatError(f"{path}: field {key!r} must be ({g},) like pose, got {arrays[key].shape}")
-    off = arrays["contact_offsets"]
-    if off.shape != (g + 1,) or (g and (off[0] != 0 or off[-1] != len(arrays["contact_indices"]))) \
-            or np.any(np.diff(off) < 0):
-        raise FormatError(f"{path}: field 'contact_offsets' must be ({g + 1},) non-decreasing from 0 to "
-                          f"len(contact_indices)")
-    return arrays
+    """The arrays of a grasps.npz (`loaders.grasps_npz.read_grasps_npz`, with the fields a replay needs);
+    FormatError naming the file and the field when one is missing or wrong."""
+    return read_grasps_npz(path, required=REQUIRED)
 
 
 __all__ = ["GRASPS_CSV", "GRASPS_NPZ", "LABEL_SOURCES", "LabelSettings", "SceneGrasps", "between_pads", "grasps_csv",
