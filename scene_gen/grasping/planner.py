@@ -165,7 +165,10 @@ def voxel_downsample(points: np.ndarray, voxel: float) -> np.ndarray:
     if len(pts) == 0:
         return pts.reshape(0, 3)
     keys = np.floor(pts / voxel).astype(np.int64)
-    _, first = np.unique(keys, axis=0, return_index=True)
+    keys -= keys.min(axis=0)
+    span = keys.max(axis=0) + 1
+    flat = (keys[:, 0] * span[1] + keys[:, 1]) * span[2] + keys[:, 2]  # one int per voxel (injective)
+    _, first = np.unique(flat, return_index=True)
     return pts[np.sort(first)]
 
 
@@ -406,7 +409,9 @@ def _corners(geo: GripperGeometry) -> np.ndarray:
 
 
 def _inside(local: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
-    return np.all((local >= lo) & (local <= hi), axis=1)
+    """(N,) bool: which of the (N, 3) points lie in the closed box [lo, hi]."""
+    x, y, z = local[:, 0], local[:, 1], local[:, 2]
+    return (x >= lo[0]) & (x <= hi[0]) & (y >= lo[1]) & (y <= hi[1]) & (z >= lo[2]) & (z <= hi[2])
 
 
 def check_candidate(T: np.ndarray, target: np.ndarray, target_normals: np.ndarray, obstacles: np.ndarray,
@@ -428,6 +433,12 @@ def check_candidate(T: np.ndarray, target: np.ndarray, target_normals: np.ndarra
     io = obstacle_tree.query_ball_point(centre, radius) if obstacle_tree is not None else []
     ol = obstacles[io] @ Tinv[:3, :3].T + Tinv[:3, 3] if io else np.zeros((0, 3))
     boxes = geo.boxes
+    if len(ol):
+        # every obstacle test below looks inside the gripper's boxes (swept back by d, grown by clr + 2 cm):
+        # the points outside their common bounding box cannot count, so they are dropped once here
+        reach_lo = boxes[:, 0].min(axis=0) - clr - 0.02 - np.array([0.0, 0.0, d])
+        reach_hi = boxes[:, 1].max(axis=0) + clr + 0.02
+        ol = ol[_inside(ol, reach_lo, reach_hi)]
     # support: every box corner above the support plane, at the grasp pose
     if support is not None:
         zw = _corners(geo) @ T[2, :3] + T[2, 3]

@@ -179,16 +179,23 @@ class _Run:
         self.sim.data.ctrl[self.sim.arm_act] = local
 
     def step(self, n: int) -> bool:
+        """Advance n physics steps; False (and `unstable` set) on a non-finite state or a body faster than
+        `max_speed` (m/s at its fastest surface point)."""
         import mujoco
 
         sim = self.sim
         mujoco.mj_step(sim.model, sim.data, nstep=n)
         self.steps += n
         qv = sim.data.qvel
+        lever = sim.dof_lever
+        # fast path (every step of a trial): one reduction each; NaN or inf anywhere fails both tests
+        fastest = (np.abs(qv) if lever is None else np.abs(qv) * lever).max()
+        if fastest <= self.settings.max_speed and np.isfinite(sim.data.qpos.sum()):
+            return True
         if not (np.all(np.isfinite(qv)) and np.all(np.isfinite(sim.data.qpos))):
             self.unstable = "the simulation produced a non-finite state"
             return False
-        speed = np.abs(qv) if sim.dof_lever is None else np.abs(qv) * sim.dof_lever
+        speed = np.abs(qv) if lever is None else np.abs(qv) * lever
         if speed.max() > self.settings.max_speed:
             j = int(np.argmax(speed))
             body = sim.model.body(int(sim.model.dof_bodyid[j])).name or "a body"
@@ -201,12 +208,12 @@ class _Run:
 
 
 def _gap(sim: GraspSim) -> float:
+    """Distance (m) between the mean centres of the left and the right pads along the gripper's closing axis."""
     d = sim.data
-    R = d.xmat[sim.base].reshape(3, 3)
-    x = R[:, 0]
-    left = (d.geom_xpos[sim.pads_left] @ x).mean()
-    right = (d.geom_xpos[sim.pads_right] @ x).mean()
-    return float(left - right)
+    x = d.xmat[sim.base][0::3]  # the base's x axis: first column of its row-major rotation
+    gx = d.geom_xpos
+    left, right = gx[sim.pads_left] @ x, gx[sim.pads_right] @ x
+    return float(left.sum() / len(left) - right.sum() / len(right))  # = the means (np.mean: sum, then / n)
 
 
 def _pad_contacts(sim: GraspSim) -> tuple[set[int], set[int]]:
