@@ -75,21 +75,24 @@ def scan_and_fuse(scene: Scene, cfg, seed: int, keep_views: bool = False) -> Sca
     keep = keep_views or cfg.labels.method == "realistic" or cfg.output.quality_report
     measured, clean = [], []
     views_with_depth = 0
-    for view in scan_scene(scene, cfg.sensor, seed, renderer):
-        views_with_depth += bool(np.any(view.measured.depth > 0))
-        render_s += view.render_seconds
-        noise_s += view.noise_seconds
-        cameras.append(view.clean.camera)
-        tracked.append(view.measured.camera)
-        if keep:
-            measured.append(view.measured)
-            clean.append(view.clean)
-        tb = time.perf_counter()
-        fuser.integrate(view.measured)
-        fuse_s += time.perf_counter() - tb
-    t2 = time.perf_counter()
-    points = fuser.extract()
-    fuse_s += time.perf_counter() - t2
+    try:
+        for view in scan_scene(scene, cfg.sensor, seed, renderer):
+            views_with_depth += bool(np.any(view.measured.depth > 0))
+            render_s += view.render_seconds
+            noise_s += view.noise_seconds
+            cameras.append(view.clean.camera)
+            tracked.append(view.measured.camera)
+            if keep:
+                measured.append(view.measured)
+                clean.append(view.clean)
+            tb = time.perf_counter()
+            fuser.integrate(view.measured)
+            fuse_s += time.perf_counter() - tb
+        t2 = time.perf_counter()
+        points = fuser.extract()
+        fuse_s += time.perf_counter() - t2
+    finally:
+        fuser.release()  # its grid serves the next scene of this process (scene_gen.fusion.tsdf: grid pool)
     if len(points.xyz) < cfg.fusion.min_points:
         raise SceneFailed(scene.scene_id, [f"fusion gave {len(points.xyz)} points (< fusion.min_points = "
                                            f"{cfg.fusion.min_points}); views with valid depth: "

@@ -115,15 +115,7 @@ class TsdfFuser:
         self._device = o3c.Device(settings.device)
         if settings.device.upper().startswith("CUDA") and not o3c.cuda.is_available():
             raise ContractError(f"TSDF device {settings.device} asked for, but this open3d build has no CUDA device")
-        self._grid = self._o3d.t.geometry.VoxelBlockGrid(
-            attr_names=("tsdf", "weight", "color"),
-            attr_dtypes=(o3c.float32, o3c.float32, o3c.float32),
-            attr_channels=((1), (1), (3)),
-            voxel_size=settings.voxel_size,
-            block_resolution=settings.block_resolution,
-            block_count=settings.block_count,
-            device=self._device,
-        )
+        self._grid = _take_grid(self._o3d, settings, self._device)
         self.num_integrated = 0
         self._kept: list = []  # (camera, colour, depth) per integrated view, for color_from_views
         self._offset = np.full(3, settings.voxel_size / 2.0)
@@ -148,6 +140,7 @@ class TsdfFuser:
 
     def integrate(self, view: RenderedView) -> bool:
         """Integrate one view; False (and nothing done) when it has no depth in (0, depth_max)."""
+        self._check_not_released()
         if not np.any(view.depth > 0):
             return False  # nothing measured
         filtered = self.filtered_depth(view.depth)
@@ -175,7 +168,12 @@ class TsdfFuser:
             self._kept.append((view.camera, view.color, np.where(filtered < np.float32(s.depth_max), filtered, 0)))
         return True
 
+    def _check_not_released(self) -> None:
+        if self._grid is None:
+            raise ContractError("TsdfFuser: used after release() gave its grid back")
+
     def extract(self) -> FusedPoints:
+        self._check_not_released()
         if self.num_integrated == 0:
             empty = np.zeros((0, 3), np.float32)
             return FusedPoints(empty, np.zeros((0, 3), np.uint8), empty.copy())
@@ -194,9 +192,67 @@ class TsdfFuser:
         order = np.lexsort((xyz[:, 2], xyz[:, 1], xyz[:, 0]))
         return FusedPoints(xyz[order], color[order], normal[order])
 
+    def release(self) -> None:
+        """Give the grid back to this process's pool (`_take_grid`); the fuser cannot be used afterwards."""
+        grid, self._grid = self._grid, None
+        if grid is not None:
+            _give_grid(self.settings, grid)
+
 
 def fuse_views(views: list[RenderedView] | tuple[RenderedView, ...], settings: TsdfSettings = TsdfSettings()) -> FusedPoints:
     fuser = TsdfFuser(settings)
-    for view in views:
-        fuser.integrate(view)
-    return fuser.extract()
+    try:
+        for view in views:
+            fuser.integrate(view)
+        return fuser.extract()
+    finally:
+        fuser.release()
+
+
+# ------------------------------------------------------------------------------------- grid pool
+#
+# A 16000-block grid is 164 MB of voxel buffers: allocating a fresh one per scene costs 0.2-0.3 s here, most
+# of it the kernel faulting those pages in again. A released grid is kept (CPU only, at most one per
+# settings) and handed to the next fuser emptied: every block erased and every buffer zeroed, which is what
+# a new grid holds. Open3D then places the blocks at other buffer indices, so its extraction order differs,
+# but `extract` sorts the points: the same views give the same bytes (tests/scene_gen/test_fusion.py).
+
+_POOL: dict[tuple, object] = {}
+_POOL_LOCK = __import__("threading").Lock()
+
+
+def _pool_key(settings: TsdfSettings) -> tuple:
+    return (settings.voxel_size, int(settings.block_resolution), int(settings.block_count), settings.device.upper())
+
+
+def _take_grid(o3d, settings: TsdfSettings, device):
+    """An empty VoxelBlockGrid for `settings`: the pooled one, emptied, or a new one."""
+    o3c = o3d.core
+    key = _pool_key(settings)
+    with _POOL_LOCK:
+        grid = _POOL.pop(key, None)
+    if grid is not None:
+        hashmap = grid.hashmap()
+        active = hashmap.active_buf_indices()
+        if active.shape[0]:
+            hashmap.erase(hashmap.key_tensor()[active.to(o3c.int64)])
+        for i in range(3):
+            hashmap.value_tensor(i)[:] = 0
+        return grid
+    return o3d.t.geometry.VoxelBlockGrid(
+        attr_names=("tsdf", "weight", "color"),
+        attr_dtypes=(o3c.float32, o3c.float32, o3c.float32),
+        attr_channels=((1), (1), (3)),
+        voxel_size=settings.voxel_size,
+        block_resolution=settings.block_resolution,
+        block_count=settings.block_count,
+        device=device,
+    )
+
+
+def _give_grid(settings: TsdfSettings, grid) -> None:
+    key = _pool_key(settings)
+    if not key[3].startswith("CPU") or grid.hashmap().capacity() != int(settings.block_count):
+        return  # a CUDA grid, or one Open3D grew past its initial capacity: let it go
+    with _POOL_LOCK:
+        _POOL.setdefault(key, grid)

@@ -61,6 +61,38 @@ def test_fusion_is_order_independent_bytes():
     assert np.array_equal(a.xyz, b.xyz) and np.array_equal(a.color, b.color) and np.array_equal(a.normal, b.normal)
 
 
+def test_a_pooled_grid_fuses_like_a_new_one():
+    """The fuser's grid is pooled between scenes of a process (scene_gen.fusion.tsdf): a grid that fused
+    other views before gives the bytes of a new grid, and it is the same grid object (the pool is used)."""
+    import scene_gen.fusion.tsdf as tsdf
+    from scene_gen.fusion.tsdf import TsdfFuser
+
+    scene = _scene()
+    views = _views(scene, 4)
+    other = SceneElement(2, MeshAsset("box", 77, *(lambda b: (b.vertices, b.faces))(trimesh.creation.box((0.2, 0.1, 0.3))),
+                                      np.tile((10, 200, 10), (8, 1))),
+                         trimesh.transformations.translation_matrix((-0.1, 0.1, 0.15)))
+    crowded = Scene("t", 0, (other,), scene.background, 0.2, (1.0, 1.0))
+    settings = TsdfSettings()
+    tsdf._POOL.clear()
+    fresh = fuse_views(views, settings)  # a new grid, then pooled
+    pooled = tsdf._POOL[tsdf._pool_key(settings)]
+    fuse_views(_views(crowded, 5), settings)  # the pooled grid now fused another scene
+    fuser = TsdfFuser(settings)
+    assert fuser._grid is pooled
+    for v in views:
+        fuser.integrate(v)
+    again = fuser.extract()
+    fuser.release()
+    assert len(again.xyz) == len(fresh.xyz)
+    assert np.array_equal(again.xyz, fresh.xyz) and np.array_equal(again.color, fresh.color)
+    assert np.array_equal(again.normal, fresh.normal)
+    import pytest
+    from toolkit.errors import ContractError
+    with pytest.raises(ContractError, match="after release"):
+        fuser.extract()
+
+
 def test_far_points_get_the_ignore_label():
     scene = _scene()
     pts = fuse_views(_views(scene, 3))
