@@ -15,6 +15,7 @@ import numba
 import numpy as np
 
 from scene_gen.geometry import pixels_of
+from scene_gen.sensor.kernels import PARALLEL_LOCK
 from toolkit.contracts import Camera
 
 _JIT = {"cache": True, "nogil": True, "parallel": True, "fastmath": False, "boundscheck": False}
@@ -64,9 +65,10 @@ def colors_from_views(xyz: np.ndarray, normal: np.ndarray, fallback: np.ndarray,
     for camera, color, depth in views:
         k = camera.intrinsics
         eye = np.ascontiguousarray(camera.T_world_from_camera[:3, 3])
-        _recolor_view(xyz, normal, np.ascontiguousarray(camera.T_camera_from_world), eye, k.fx, k.fy, k.cx, k.cy,
-                      np.ascontiguousarray(color), np.ascontiguousarray(depth, np.float32), float(depth_tolerance),
-                      best, out)
+        with PARALLEL_LOCK:  # one parallel numba region at a time (scene_gen.sensor.kernels)
+            _recolor_view(xyz, normal, np.ascontiguousarray(camera.T_camera_from_world), eye, k.fx, k.fy, k.cx,
+                          k.cy, np.ascontiguousarray(color), np.ascontiguousarray(depth, np.float32),
+                          float(depth_tolerance), best, out)
     return out
 
 

@@ -13,6 +13,7 @@ milliseconds after the first run on a machine.
 from __future__ import annotations
 
 import os
+import threading
 
 import numba
 import numpy as np
@@ -22,6 +23,10 @@ if "NUMBA_THREADING_LAYER" not in os.environ:
     numba.config.THREADING_LAYER = "workqueue"
 
 # rows run in parallel (numba threads; every pixel is independent, so the result does not depend on them)
+#: Held around every call of a parallel kernel of the package: numba's work-queue threading layer (the
+#: package's default, see scene_gen/__init__.py) aborts the process when two threads launch parallel
+#: regions at once, and the scan renders the next view in a helper thread (`scene_gen.sensor.scan`).
+PARALLEL_LOCK = threading.Lock()
 _JIT = {"cache": True, "nogil": True, "parallel": True, "fastmath": False, "boundscheck": False}
 
 

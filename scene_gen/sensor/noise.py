@@ -118,7 +118,8 @@ def stereo_occlusion(depth: np.ndarray, fx: float, baseline: float) -> np.ndarra
     depth: (H, W) float32 z-depth in metres, 0 = nothing there (which hides nothing).
     """
     out = np.empty(depth.shape, bool)
-    kernels.stereo_hidden(np.ascontiguousarray(depth, np.float32), np.float32(fx * baseline), out)
+    with kernels.PARALLEL_LOCK:
+        kernels.stereo_hidden(np.ascontiguousarray(depth, np.float32), np.float32(fx * baseline), out)
     return out
 
 
@@ -178,7 +179,8 @@ def _jitter_lookup(depth: np.ndarray, sigma: np.ndarray | float, rng: np.random.
 def _edge_pixels(depth: np.ndarray, jump: float) -> np.ndarray:
     """(H, W) bool: valid pixels with a 4-neighbour whose depth differs by more than jump * z (or is empty)."""
     out = np.empty(depth.shape, bool)
-    kernels.depth_edges(np.ascontiguousarray(depth, np.float32), np.float32(jump), out)
+    with kernels.PARALLEL_LOCK:
+        kernels.depth_edges(np.ascontiguousarray(depth, np.float32), np.float32(jump), out)
     return out
 
 
@@ -194,7 +196,8 @@ def incidence_cosine(view: RenderedView) -> np.ndarray:
     R = np.ascontiguousarray(view.camera.T_world_from_camera[:3, :3], np.float32)
     x, y, inv = _ray_factors(k)
     out = np.empty((k.height, k.width), np.float32)
-    kernels.incidence_cosine(view.normal.reshape(-1, 3), R, x.ravel(), y.ravel(), inv, out)
+    with kernels.PARALLEL_LOCK:
+        kernels.incidence_cosine(view.normal.reshape(-1, 3), R, x.ravel(), y.ravel(), inv, out)
     return out
 
 

@@ -50,6 +50,9 @@ class RaycastRenderer:
     """
 
     name = "raycast"
+    #: `scan_scene` may render the next view in a helper thread (the kernels and Open3D release the GIL;
+    #: one render at a time: the shadow-ray buffers are per renderer)
+    render_in_thread = True
 
     def __init__(self, scene: Scene) -> None:
         self._o3d = require("open3d", "the raycast renderer")
@@ -92,7 +95,8 @@ class RaycastRenderer:
         x, y, inv = _ray_factors(k)
         x, y = x.ravel(), y.ravel()
         rays = np.empty((n, 6), np.float32)
-        kernels.build_rays(origin, R, x, y, rays)
+        with kernels.PARALLEL_LOCK:
+            kernels.build_rays(origin, R, x, y, rays)
         hit = self._rs.cast_rays(o3d.core.Tensor.from_numpy(rays))
         uvs = hit["primitive_uvs"].numpy() if not self._flat or self._textured else self._no_uvs
         depth = np.empty(n, np.float32)
@@ -103,18 +107,20 @@ class RaycastRenderer:
         gid, t_hit, prim = hit["geometry_ids"].numpy(), hit["t_hit"].numpy(), hit["primitive_ids"].numpy()
         normals = hit["primitive_normals"].numpy()
         if not self._lights:
-            kernels.shade_hits(gid, t_hit, prim, uvs, normals, R, x, y, inv, self._miss, self._instance_lut,
-                               self._semantic_lut, self._face_start, self._corner_rgb, self._flat, AMBIENT,
-                               self._face_tex, self._corner_uv, self._texels, self._tex_info,
-                               depth, instance, semantic, color, normal)
+            with kernels.PARALLEL_LOCK:
+                kernels.shade_hits(gid, t_hit, prim, uvs, normals, R, x, y, inv, self._miss, self._instance_lut,
+                                   self._semantic_lut, self._face_start, self._corner_rgb, self._flat, AMBIENT,
+                                   self._face_tex, self._corner_uv, self._texels, self._tex_info,
+                                   depth, instance, semantic, color, normal)
         else:
             visible = self._visibility(gid, t_hit, normals, origin, R, x, y)
             to_linear, to_srgb = srgb_tables()
-            lit_kernels.shade_lit(gid, t_hit, prim, uvs, normals, origin, R, x, y, self._miss, self._instance_lut,
-                                  self._semantic_lut, self._face_start, self._corner_rgb, self._flat, self._face_tex,
-                                  self._corner_uv, self._texels, self._tex_info, self._face_mat, self._light_pos,
-                                  self._light_rgb, visible, self._ambient, to_linear, to_srgb,
-                                  depth, instance, semantic, color, normal)
+            with kernels.PARALLEL_LOCK:
+                lit_kernels.shade_lit(gid, t_hit, prim, uvs, normals, origin, R, x, y, self._miss, self._instance_lut,
+                                      self._semantic_lut, self._face_start, self._corner_rgb, self._flat,
+                                      self._face_tex, self._corner_uv, self._texels, self._tex_info, self._face_mat,
+                                      self._light_pos, self._light_rgb, visible, self._ambient, to_linear, to_srgb,
+                                      depth, instance, semantic, color, normal)
         out = {"color": color.reshape(h, w, 3), "depth": depth.reshape(h, w), "instance": instance.reshape(h, w),
                "semantic": semantic.reshape(h, w), "normal": normal.reshape(h, w, 3)}
         for a in (*out.values(), depth, instance, semantic, color, normal):
@@ -133,8 +139,9 @@ class RaycastRenderer:
         rays, ray_pixel, ray_light = self._shadow_buf[n]
         row_count = np.empty(len(y), np.int64)
         for coarse in (True, False):
-            k = lit_kernels.shadow_rays(gid, t_hit, normals, origin, R, x, y, self._miss, self._light_pos, self._casts,
-                                        row_count, rays, ray_pixel, ray_light, visible, coarse)
+            with kernels.PARALLEL_LOCK:
+                k = lit_kernels.shadow_rays(gid, t_hit, normals, origin, R, x, y, self._miss, self._light_pos,
+                                            self._casts, row_count, rays, ray_pixel, ray_light, visible, coarse)
             if k:
                 occluded = self._rs.test_occlusions(self._o3d.core.Tensor.from_numpy(rays[:k]), tnear=0.0, tfar=1.0).numpy()
                 lit_kernels.mark_shadowed(occluded, ray_pixel[:k], ray_light[:k], visible)

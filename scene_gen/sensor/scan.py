@@ -77,17 +77,45 @@ class ScannedView:
     noise_seconds: float = 0.0
 
 
+def _timed_render(renderer: Renderer, camera: Camera) -> tuple[RenderedView, float]:
+    t0 = time.perf_counter()
+    view = renderer.render(camera)
+    return view, time.perf_counter() - t0
+
+
 def scan_scene(scene: Scene, cfg: SensorConfig, seed: int, renderer: Renderer | None = None) -> Iterator[ScannedView]:
-    """Render and corrupt every view of the scene's scan, one at a time."""
+    """Render and corrupt every view of the scene's scan, one at a time.
+
+    With a renderer that may render from another thread (`render_in_thread`: the ray caster, whose
+    kernels release the GIL), view i + 1 is rendered in a helper thread while view i is made noisy
+    and consumed (fused) by the caller: the single-threaded stages then overlap the render. Each
+    view's bytes are those of a serial scan (a view depends only on its camera and its own noise
+    generator), and the views come out in order."""
     renderer = renderer or make_renderer(cfg.renderer, scene)
     sensor = sensor_of(cfg)
     materials = material_by_instance(scene, cfg)
     cameras, tracked = plan_cameras(scene, cfg, seed)
-    for i, (cam, seen) in enumerate(zip(cameras, tracked, strict=True)):
-        t0 = time.perf_counter()
-        clean = renderer.render(cam)
-        t1 = time.perf_counter()
-        measured = apply_noise(clean, sensor, cfg.noise, view_rng(seed, i), materials)
-        if seen is not cam:
-            measured = replace(measured, camera=seen)
-        yield ScannedView(i, clean, measured, t1 - t0, time.perf_counter() - t1)
+    if not cameras:
+        return
+    pool = None
+    if getattr(renderer, "render_in_thread", False) and len(cameras) > 1:
+        from concurrent.futures import ThreadPoolExecutor
+
+        pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="scan-render")
+    try:
+        pending = pool.submit(_timed_render, renderer, cameras[0]) if pool else None
+        for i, (cam, seen) in enumerate(zip(cameras, tracked, strict=True)):
+            if pool is not None:
+                clean, render_s = pending.result()
+                if i + 1 < len(cameras):
+                    pending = pool.submit(_timed_render, renderer, cameras[i + 1])
+            else:
+                clean, render_s = _timed_render(renderer, cam)
+            t1 = time.perf_counter()
+            measured = apply_noise(clean, sensor, cfg.noise, view_rng(seed, i), materials)
+            if seen is not cam:
+                measured = replace(measured, camera=seen)
+            yield ScannedView(i, clean, measured, render_s, time.perf_counter() - t1)
+    finally:
+        if pool is not None:
+            pool.shutdown(wait=True, cancel_futures=True)
