@@ -187,6 +187,9 @@ class GraspsConfig:
     min_per_object: int = field(default=5, metadata=in_range(1, 10_000))
     # a gripper spec file (scene_gen/grasping/mjcf_gripper.py); "" = the parametric parallel jaw
     gripper: str = ""
+    # "label": the validator's trial observed for less time after closing (10 cm lift in 0.25 s, 0.1 s hold;
+    # 99 % the full protocol's outcome, 20 % cheaper); "full": exactly `grasp validate`'s default protocol
+    protocol: Literal["label", "full"] = "label"
 
 
 @dataclass(frozen=True)

@@ -312,8 +312,8 @@ def _run_validate(args: argparse.Namespace) -> int:
         if args.grasps:
             poses, ids = read_grasps(args.grasps)
             if Path(args.grasps).suffix.lower() == ".npz":
-                seed = _stored_labels_seed(args, meta["gripper_hash"], trial)
-                meta["seed"] = seed
+                seed, trial = _stored_labels_seed(args, meta["gripper_hash"], trial)
+                meta["seed"], meta["trial"] = seed, _config(trial)
             tasks = []
             for i, P in enumerate(poses):
                 iid = ids[i] if ids else None
@@ -365,9 +365,11 @@ def _run_validate(args: argparse.Namespace) -> int:
     return 0
 
 
-def _stored_labels_seed(args, current_hash: str, trial) -> int:
-    """The trial seed of a scene's stored grasps.npz (or --seed); ConfigError when another gripper made them,
-    a note on stderr when other trial settings did (the outcomes may then differ)."""
+def _stored_labels_seed(args, current_hash: str, trial):
+    """(trial seed, trial settings) to replay a scene's stored grasps.npz with: its trial seed (or --seed) and
+    its stored protocol (field `trial`), unless trial settings were given on the command line (`--trial`,
+    `--shake`, `--gravity`: then those, with a note on stderr when they differ from the stored ones, as the
+    outcomes may then differ). ConfigError when another gripper made them."""
     from scene_gen.grasping.labels import read_scene_grasps, scalar
     from toolkit.errors import ConfigError
 
@@ -380,11 +382,20 @@ def _stored_labels_seed(args, current_hash: str, trial) -> int:
                           f"these grasps, but this run uses another one ({current_hash[:12]}); pass the same --gripper")
     if "trial" in z:
         from scene_gen.grasping.labels import trial_json
+        from scene_gen.grasping.trial import TrialSettings
+        from toolkit.config import config_from_dict
 
-        if str(scalar(z["trial"])) != trial_json(trial):
-            print(f"note: {args.grasps} was labelled with other trial settings (field 'trial'); outcomes may differ",
-                  file=sys.stderr)
-    return _seed(args, stored_seed)
+        stored = str(scalar(z["trial"]))
+        given = bool(args.trial) or getattr(args, "shake", False) or bool(getattr(args, "gravity", None))
+        if not given:
+            try:
+                trial = config_from_dict(TrialSettings, json.loads(stored), prefix="trial.")
+            except (ValueError, ConfigError) as exc:
+                raise ConfigError(f"{args.grasps}: field 'trial' is not a TrialSettings record ({exc})") from None
+        elif stored != trial_json(trial):
+            print(f"note: {args.grasps} was labelled with other trial settings (field 'trial') than the ones given; "
+                  "outcomes may differ", file=sys.stderr)
+    return _seed(args, stored_seed), trial
 
 
 def _grasp_png(path: str, files, instances, report, geometry) -> None:

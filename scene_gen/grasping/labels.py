@@ -56,6 +56,28 @@ LABEL_SOURCES = ("mesh", "cloud", "jitter", "fallback")
 CSV_COLUMNS = ("scene_id", "qx", "qy", "qz", "qw", "x", "y", "z", "width", "label")
 
 
+#: Trial protocols of the labels (`grasps.protocol`).
+PROTOCOLS = ("label", "full")
+
+
+def label_trial(protocol: str = "label"):
+    """The `TrialSettings` the labels are tried with.
+
+    "full": `TrialSettings()`, the validator's default protocol. "label" (the default): the same physics,
+    gripper, approach and closing, observed for a shorter time after closing: a lift of 10 cm in 0.25 s
+    (minimum jerk: peak acceleration 9.2 m/s^2, against 15 cm in 0.35 s and 7.1 m/s^2; the analytic check's
+    load bound follows the protocol) and a 0.1 s hold instead of 0.2 s. That is 20 % less simulated time
+    per trial, most of a scene's labelling cost; on 1,210 trials of 6 default scenes it gives the full
+    protocol's outcome for 99.0 % of them (`benchmarks/bench_grasp_labels.py --agreement`; docs/grasping.md).
+    Either way the protocol is stored in grasps.npz (`trial`), and a replay runs the stored one.
+    """
+    from scene_gen.grasping.trial import TrialSettings
+
+    if protocol not in PROTOCOLS:
+        raise ConfigError(f"grasps.protocol is {protocol!r}; expected one of {', '.join(PROTOCOLS)}")
+    return TrialSettings() if protocol == "full" else TrialSettings(lift_height=0.10, lift_time=0.25, hold_time=0.1)
+
+
 @dataclass(frozen=True)
 class LabelSettings:
     """How many grasps a scene gets and how they are sampled.
@@ -68,6 +90,8 @@ class LabelSettings:
         approach_angles: approach directions tried per antipodal pair (planner; 2: from above and from the side).
         jitter_position / jitter_angle: size (m, rad) of the seeded perturbations that top up objects.
         gripper: a gripper spec file (`scene_gen.grasping.mjcf_gripper`), "" = the parametric parallel jaw.
+        protocol: "label" (the labelling protocol `label_trial("label")`: the validator's, observed for a
+            shorter time) or "full" (exactly `tabletop grasp validate`'s default protocol).
     """
 
     per_scene: int = 200
@@ -78,8 +102,11 @@ class LabelSettings:
     jitter_position: float = 0.015
     jitter_angle: float = 0.35
     gripper: str = ""
+    protocol: str = "label"
 
     def __post_init__(self) -> None:
+        if self.protocol not in PROTOCOLS:
+            raise ConfigError(f"grasps.protocol is {self.protocol!r}; expected one of {', '.join(PROTOCOLS)}")
         if self.per_scene < 1 or self.min_per_object < 1 or self.mesh_points < 10 or self.antipodal_samples < 0:
             raise ConfigError("grasps: per_scene >= 1, min_per_object >= 1, mesh_points >= 10, antipodal_samples >= 0")
 
@@ -295,18 +322,18 @@ def label_scene(scene, cloud, settings: LabelSettings = LabelSettings(), seed: i
         scene: the settled `toolkit.contracts.Scene`.  cloud: its `LabelledCloud` (the written TO-Scene cloud).
         seed: the scene's seed; sampling and trial streams derive from it.  collision: the scene's
             physics.collision setting (the world is built as `tabletop grasp validate --scene` builds it).
-        trial: `TrialSettings` (default protocol when None).
+        trial: `TrialSettings` (None: `label_trial(settings.protocol)`).
     """
     from scipy.spatial import cKDTree
 
     from scene_gen.grasping.planner import PlannerSettings
     from scene_gen.grasping.scene_model import scene_world
-    from scene_gen.grasping.trial import REASONS, TrialSettings
+    from scene_gen.grasping.trial import REASONS
     from scene_gen.grasping.validate import GraspTask, ValidationJob, validate_many
 
     t0 = time.perf_counter()
     model, geometry = gripper_of(settings.gripper)
-    trial = trial or TrialSettings()
+    trial = trial or label_trial(settings.protocol)
     sw = scene_world(scene, collision, cache)
     xyz = np.asarray(cloud.xyz, np.float64)
     inst = np.asarray(cloud.instance, np.int64)
@@ -349,7 +376,7 @@ def label_scene(scene, cloud, settings: LabelSettings = LabelSettings(), seed: i
 def label_settings_of(cfg) -> LabelSettings:
     """LabelSettings from a GenerateConfig's `grasps` section."""
     g = cfg.grasps
-    return LabelSettings(per_scene=g.per_scene, min_per_object=g.min_per_object, gripper=g.gripper)
+    return LabelSettings(per_scene=g.per_scene, min_per_object=g.min_per_object, gripper=g.gripper, protocol=g.protocol)
 
 
 def label_scene_for_run(scene, cloud, cfg, seed: int) -> SceneGrasps:
@@ -414,6 +441,6 @@ def read_scene_grasps(path: str | Path) -> dict[str, np.ndarray]:
     return read_grasps_npz(path, required=REQUIRED)
 
 
-__all__ = ["GRASPS_CSV", "GRASPS_NPZ", "LABEL_SOURCES", "LabelSettings", "SceneGrasps", "between_pads", "grasps_csv",
+__all__ = ["GRASPS_CSV", "GRASPS_NPZ", "LABEL_SOURCES", "PROTOCOLS", "LabelSettings", "label_trial", "SceneGrasps", "between_pads", "grasps_csv",
            "gripper_hash", "gripper_of", "label_scene", "label_scene_for_run", "label_settings_of", "read_scene_grasps", "sample_surface", "scalar", "trial_json", "vgn_quaternion",
            "write_scene_grasps"]

@@ -239,3 +239,29 @@ def test_mesh_results_record_the_mass_friction_gripper_and_trial_used(tmp_path):
     assert meta["trial"]["lift_height"] == 0.1 and meta["seed"] == 0
     rows = list(csv.DictReader(out.with_suffix(".csv").open()))
     assert rows[0]["success"] == ("true" if rows[0]["reason"] == "success" else "false")
+
+
+def test_the_labels_record_their_protocol_and_full_is_the_validators(labelled):
+    """grasps.npz's `trial` is the protocol the labels were tried with (the shorter "label" one by default),
+    `grasps.protocol=full` asks for the validator's default, and a bad value is one line naming the setting."""
+    from scene_gen.dataset.config import resolve_generate_config
+    from scene_gen.grasping.labels import LabelSettings, label_settings_of, label_trial, scalar, trial_json
+    from scene_gen.grasping.trial import TrialSettings
+    from toolkit.errors import ConfigError
+
+    side = _sides(labelled)[0]
+    with np.load(side / "grasps.npz", allow_pickle=False) as z:
+        stored = json.loads(str(scalar(z["trial"])))
+    assert stored == json.loads(trial_json(label_trial("label")))
+    assert stored["lift_height"] == 0.10 and stored["hold_time"] == 0.1 and stored["lift_time"] == 0.25
+    full = label_trial("full")
+    assert full == TrialSettings()
+    # the label protocol changes only the observation after closing
+    differ = {k for k, v in json.loads(trial_json(full)).items() if stored[k] != v}
+    assert differ == {"lift_height", "lift_time", "hold_time"}
+    cfg = resolve_generate_config("vanilla", None, ("grasps.enabled=true", "grasps.protocol=full"))
+    assert label_settings_of(cfg).protocol == "full"
+    with pytest.raises(ConfigError, match="protocol"):
+        resolve_generate_config("vanilla", None, ("grasps.protocol=fast",))
+    with pytest.raises(ConfigError, match="grasps.protocol"):
+        LabelSettings(protocol="fast")
