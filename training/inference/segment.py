@@ -108,13 +108,9 @@ class Segmenter:
         return cls(model, lm, voxel, dev, net, instances or instance_config_for(voxel))
 
     @torch.no_grad()
-    def predict(self, coord: np.ndarray, color: np.ndarray) -> SceneOutput:
-        """Predictions for every point of one scene.
-
-        Args:
-            coord: (N, 3) float metres.
-            color: (N, 3) RGB 0-255 (any numeric dtype).
-        """
+    def forward_voxels(self, coord: np.ndarray, color: np.ndarray) -> tuple[np.ndarray, np.ndarray, dict]:
+        """The network on one scene's voxels: ((V, 3) float64 voxel coordinates, (N,) int64 voxel of each
+        point, the model's outputs (seg_logits (V, C), offset (V, 3), feat (V, D)))."""
         coord = np.asarray(coord, np.float32)
         color = np.asarray(color, np.float32)
         if coord.ndim != 2 or coord.shape[1] != 3 or color.shape != coord.shape or len(coord) == 0:
@@ -136,9 +132,20 @@ class Segmenter:
                 f"the ScoreNet expects {self.scorenet.feat_dim}-wide features, the model gives "
                 f"{out['feat'].shape[1]}"
             )
+        return voxels["coord"].astype(np.float64), np.asarray(inverse, np.int64), out
+
+    @torch.no_grad()
+    def predict(self, coord: np.ndarray, color: np.ndarray) -> SceneOutput:
+        """Predictions for every point of one scene.
+
+        Args:
+            coord: (N, 3) float metres.
+            color: (N, 3) RGB 0-255 (any numeric dtype).
+        """
+        vcoord, inverse, out = self.forward_voxels(coord, color)
         semantic_vox = out["seg_logits"].argmax(dim=1).cpu().numpy()
         result = segment_from_outputs(
-            voxels["coord"].astype(np.float64),
+            vcoord,
             out,
             object_classes_of(self.label_map),
             scorenet=self.scorenet,
