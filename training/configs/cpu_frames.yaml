@@ -5,13 +5,14 @@
 #   python benchmarks/make_frame_set.py --sidecars data/c10{1..6}/sidecar/TO-vanilla --fused \
 #       --hold-out globe cap mug file_box camera fruit bottle doll --out data/frames
 #   tabletop train --config training/configs/cpu_frames.yaml \
-#       data.train=[data/frames/train,data/frames/fused_train] data.val=[data/frames/val] --out runs/frames
+#       data.train=[data/frames/train,data/frames/fused_train] data.train_ratios=[0.75,0.25] \
+#       data.val=[data/frames/val] --out runs/frames
+# (train_ratios goes with the two train folders on the command line: a config without data must load alone)
 data:
   train: []
   val: []
   variant: vanilla
   label_map: training/configs/objects_map.yaml
-  train_ratios: [0.75, 0.25]
   epoch_length: 500
   voxel_size: 0.01
   max_points: 8000
