@@ -312,7 +312,7 @@ def _run_validate(args: argparse.Namespace) -> int:
         if args.grasps:
             poses, ids = read_grasps(args.grasps)
             if Path(args.grasps).suffix.lower() == ".npz":
-                seed, trial = _stored_labels_seed(args, meta["gripper_hash"], trial)
+                seed, trial = _stored_labels_replay(args, meta["gripper_hash"], trial)
                 meta["seed"], meta["trial"] = seed, _config(trial)
             tasks = []
             for i, P in enumerate(poses):
@@ -365,7 +365,7 @@ def _run_validate(args: argparse.Namespace) -> int:
     return 0
 
 
-def _stored_labels_seed(args, current_hash: str, trial):
+def _stored_labels_replay(args, current_hash: str, trial):
     """(trial seed, trial settings) to replay a scene's stored grasps.npz with: its trial seed (or --seed) and
     its stored protocol (field `trial`), unless trial settings were given on the command line (`--trial`,
     `--shake`, `--gravity`: then those, with a note on stderr when they differ from the stored ones, as the
