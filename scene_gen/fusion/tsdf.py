@@ -12,6 +12,7 @@ extraction skips, and its points come out up to a voxel off.
 
 from __future__ import annotations
 
+import threading
 from dataclasses import dataclass
 
 import numpy as np
@@ -218,7 +219,7 @@ def fuse_views(views: list[RenderedView] | tuple[RenderedView, ...], settings: T
 # but `extract` sorts the points: the same views give the same bytes (tests/scene_gen/test_fusion.py).
 
 _POOL: dict[tuple, object] = {}
-_POOL_LOCK = __import__("threading").Lock()
+_POOL_LOCK = threading.Lock()
 
 
 def _pool_key(settings: TsdfSettings) -> tuple:

@@ -60,6 +60,11 @@ CSV_COLUMNS = ("scene_id", "qx", "qy", "qz", "qw", "x", "y", "z", "width", "labe
 PROTOCOLS = ("label", "full")
 
 
+def _check_protocol(protocol: str) -> None:
+    if protocol not in PROTOCOLS:
+        raise ConfigError(f"grasps.protocol is {protocol!r}; expected one of {', '.join(PROTOCOLS)}")
+
+
 def label_trial(protocol: str = "label"):
     """The `TrialSettings` the labels are tried with.
 
@@ -73,8 +78,7 @@ def label_trial(protocol: str = "label"):
     """
     from scene_gen.grasping.trial import TrialSettings
 
-    if protocol not in PROTOCOLS:
-        raise ConfigError(f"grasps.protocol is {protocol!r}; expected one of {', '.join(PROTOCOLS)}")
+    _check_protocol(protocol)
     return TrialSettings() if protocol == "full" else TrialSettings(lift_height=0.10, lift_time=0.25, hold_time=0.1)
 
 
@@ -105,8 +109,7 @@ class LabelSettings:
     protocol: str = "label"
 
     def __post_init__(self) -> None:
-        if self.protocol not in PROTOCOLS:
-            raise ConfigError(f"grasps.protocol is {self.protocol!r}; expected one of {', '.join(PROTOCOLS)}")
+        _check_protocol(self.protocol)
         if self.per_scene < 1 or self.min_per_object < 1 or self.mesh_points < 10 or self.antipodal_samples < 0:
             raise ConfigError("grasps: per_scene >= 1, min_per_object >= 1, mesh_points >= 10, antipodal_samples >= 0")
 

@@ -187,16 +187,15 @@ class _Run:
         mujoco.mj_step(sim.model, sim.data, nstep=n)
         self.steps += n
         qv = sim.data.qvel
-        lever = sim.dof_lever
+        speed = np.abs(qv) if sim.dof_lever is None else np.abs(qv) * sim.dof_lever
+        fastest = speed.max()
         # fast path (every step of a trial): one reduction each; NaN or inf anywhere fails both tests
-        fastest = (np.abs(qv) if lever is None else np.abs(qv) * lever).max()
         if fastest <= self.settings.max_speed and np.isfinite(sim.data.qpos.sum()):
             return True
         if not (np.all(np.isfinite(qv)) and np.all(np.isfinite(sim.data.qpos))):
             self.unstable = "the simulation produced a non-finite state"
             return False
-        speed = np.abs(qv) if lever is None else np.abs(qv) * lever
-        if speed.max() > self.settings.max_speed:
+        if fastest > self.settings.max_speed:
             j = int(np.argmax(speed))
             body = sim.model.body(int(sim.model.dof_bodyid[j])).name or "a body"
             self.unstable = f"{body} moved faster than {self.settings.max_speed:g} m/s (the simulation blew up)"
