@@ -190,27 +190,33 @@ def sidecar_list(folders: list[str], count: int, split: str | None, exclude: set
     return out[:count]
 
 
-def load_models(specs: list[str], method: str | None = None):
+def load_models(specs: list[str], method: str | None = None, combine: str = "model"):
     """{name: segmenter} of `--models` entries: `geometric`, a shipped name or file, or NAME=PATH, each
-    optionally with `@boundary` / `@dual` (its clustering); `method`: the clustering of the learned models
-    without one (None: segment's default)."""
+    optionally with `+geometric` / `+none` (combined with the geometric baseline or not, as `tabletop segment
+    --combine`; default `combine`, "model": what the checkpoint says) and `@boundary` / `@dual` (its
+    clustering; default `method`, None: the model's)."""
     from training.baselines.geometric import GeometricSegmenter
+    from training.inference.consensus import with_combine
     from training.inference.segment import Segmenter
     from training.models_zoo import resolve_model
 
     segs = {}
     for spec in specs:
         spec, _, own = spec.partition("@")
+        spec, _, mix = spec.partition("+")
         name, _, path = spec.partition("=")
         path = path or name
         if own and own not in ("boundary", "dual"):
             raise SystemExit(f"--models {spec}@{own}: the clustering is boundary or dual")
-        segs[name] = GeometricSegmenter() if path == "geometric" else Segmenter.from_checkpoint(
-            resolve_model(path), device="cpu")
-        if (own or method) and path != "geometric":
-            inst = segs[name].instances
-            segs[name] = dataclasses.replace(segs[name], instances=dataclasses.replace(
+        if path == "geometric":
+            segs[name] = GeometricSegmenter()
+            continue
+        seg = Segmenter.from_checkpoint(resolve_model(path), device="cpu")
+        if own or method:
+            inst = seg.instances
+            seg = dataclasses.replace(seg, instances=dataclasses.replace(
                 inst, clustering=dataclasses.replace(inst.clustering, method=own or method)))
+        segs[name] = with_combine(seg, mix or combine)
     return segs
 
 
@@ -227,9 +233,12 @@ def main(argv=None) -> int:
                    "camera pose (the scene's world frame, table-centred) instead of levelling it")
     p.add_argument("--views", type=int, nargs="+", default=[0, 3])
     p.add_argument("--models", nargs="+", default=["objects", "geometric"],
-                   help="geometric, a shipped model name or checkpoint, or NAME=PATH.pt; @boundary / @dual: its clustering")
+                   help="geometric, a shipped model name or checkpoint, or NAME=PATH.pt; +geometric / +none: combined with "
+                   "the geometric baseline or not; @boundary / @dual: its clustering")
     p.add_argument("--method", choices=("boundary", "dual"), default=None,
                    help="clustering of the learned models (default: segment's, boundary)")
+    p.add_argument("--combine", choices=("model", "geometric", "none"), default="model",
+                   help="the learned models' instances with the geometric baseline's (as tabletop segment --combine)")
     p.add_argument("--touch", type=float, default=0.01)
     p.add_argument("--out", default=None, help="JSON file of the results")
     args = p.parse_args(argv)
@@ -246,7 +255,7 @@ def main(argv=None) -> int:
         match_scene,
     )
 
-    segs = load_models(args.models, args.method)
+    segs = load_models(args.models, args.method, args.combine)
     cfg = InstanceEvalConfig(classes=(OBJECT,))
     table = set(int(i) for i in tabletop_ids())
     held = set(args.hold_out)
@@ -296,7 +305,7 @@ def main(argv=None) -> int:
         print(f"{sidecar.name}: {counts['frames']} frames so far", file=sys.stderr, flush=True)
     result = {"frames": counts["frames"], "scenes": len(sidecars), "views": args.views, "counts": counts,
               "sidecars": args.sidecars, "split": args.split, "exclude_classes": args.exclude_classes,
-              "hold_out": sorted(held), "method": args.method, "models_given": args.models, "centre": args.centre, "true_pose": args.true_pose,
+              "hold_out": sorted(held), "method": args.method, "combine": args.combine, "models_given": args.models, "centre": args.centre, "true_pose": args.true_pose,
               "level_failures": level_fail, "models": {}}
     for m in segs:
         rep = {k: evaluate_instances(v, cfg) for k, v in matches[m].items()}

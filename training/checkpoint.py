@@ -26,7 +26,7 @@ from typing import Any
 import torch
 from torch import nn
 
-from toolkit.errors import FormatError
+from toolkit.errors import ConfigError, FormatError
 from toolkit.io import atomic_path
 from training.config import TrainConfig, train_config_from_dict
 
@@ -95,10 +95,30 @@ def set_rng_state(state: dict[str, Any]) -> None:
 
 def load_model(path: str | os.PathLike[str], device: str | torch.device = "cpu") -> tuple[nn.Module, TrainConfig]:
     """(model in eval mode on `device`, its TrainConfig) from a checkpoint written by training."""
+    model, cfg, _ = load_model_and_inference(path, device)
+    return model, cfg
+
+
+#: Keys a checkpoint's `provenance.inference` record may hold (the settings `tabletop segment` applies to
+#: it unless told otherwise): `clustering`, a mapping of ClusterConfig fields to values applied after the
+#: voxel-size scaling (e.g. {"boundary_scale": 4.0}); `combine`, "geometric" to combine its instances with
+#: the geometric baseline's (`training.inference.consensus`) or "none".
+INFERENCE_KEYS = ("clustering", "combine")
+
+
+def load_model_and_inference(path: str | os.PathLike[str], device: str | torch.device = "cpu"
+                             ) -> tuple[nn.Module, TrainConfig, dict[str, Any]]:
+    """`load_model`'s (model, TrainConfig) and the checkpoint's inference settings (`INFERENCE_KEYS`; {} when
+    it records none). ConfigError naming the file and the key for an unknown key."""
     from training.models import build_model
 
     state = load_checkpoint(path, map_location=device)
     cfg = train_config_from_dict(state["config"])
     model = build_model(cfg.model)
     model.load_state_dict(state["model"])
-    return model.to(device).eval(), cfg
+    inference = dict((state.get("provenance") or {}).get("inference") or {})
+    unknown = sorted(set(inference) - set(INFERENCE_KEYS))
+    if unknown:
+        raise ConfigError(f"{path}: provenance.inference has unknown key(s) {', '.join(unknown)}; "
+                          f"expected {', '.join(INFERENCE_KEYS)}")
+    return model.to(device).eval(), cfg, inference

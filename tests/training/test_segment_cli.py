@@ -221,3 +221,35 @@ def test_segment_and_evaluate_follow_the_progress_policy(trained, tmp_path, caps
     cap = capsys.readouterr()
     assert cap.out == "" and cap.err == ""
     assert (tmp_path / "r2" / "evaluation.json").read_bytes() == (tmp_path / "r1" / "evaluation.json").read_bytes()
+
+
+def test_a_checkpoints_inference_record_sets_clustering_and_combination(trained, tmp_path, capsys):
+    """`provenance.inference` (written by slim_checkpoint): its clustering settings replace the scaled
+    defaults, its `combine` wraps the model with the geometric baseline unless `--combine` says otherwise,
+    the command line's --method still wins, and an unknown key is one line naming the file and the key."""
+    from training.inference.consensus import ConsensusSegmenter, with_combine
+    from training.inference.segment import Segmenter
+    from training.models_zoo import slim_checkpoint
+
+    plain = Segmenter.from_checkpoint(trained["ckpt"], device="cpu")
+    rec = slim_checkpoint(trained["ckpt"], tmp_path / "rec.pt",
+                          {"inference": {"clustering": {"boundary_scale": 3.5}, "combine": "geometric"}})
+    seg = Segmenter.from_checkpoint(rec, device="cpu")
+    assert seg.instances.clustering.boundary_scale == 3.5 != plain.instances.clustering.boundary_scale
+    assert seg.instances.clustering.radius_max == plain.instances.clustering.radius_max  # the rest stays scaled
+    assert isinstance(with_combine(seg), ConsensusSegmenter) and with_combine(plain) is plain
+    runs = {}
+    for name, extra in (("model", []), ("none", ["--combine", "none"]), ("dual", ["--method", "dual"])):
+        out = tmp_path / name
+        argv = ["segment", "--model", str(rec), str(trained["scenes"]), "--out", str(out), "--device", "cpu", *extra]
+        assert tabletop(argv) == 0
+        runs[name] = json.loads((out / "segment.json").read_text())
+    assert runs["model"]["combine"] == "geometric" and runs["none"]["combine"] == "none"
+    assert runs["model"]["clustering"]["boundary_scale"] == 3.5 and runs["model"]["method"] == "boundary"
+    assert runs["dual"]["method"] == "dual" and runs["dual"]["clustering"]["boundary_scale"] == 3.5
+    bad = slim_checkpoint(trained["ckpt"], tmp_path / "bad.pt", {"inference": {"clusters": {}}})
+    capsys.readouterr()
+    assert tabletop(["segment", "--model", str(bad), str(trained["scenes"]), "--out", str(tmp_path / "b")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert str(bad) in err and "clusters" in err and len(err.splitlines()) == 1, err
+    assert not (tmp_path / "b" / "segment.json").exists()

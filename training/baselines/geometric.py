@@ -135,6 +135,21 @@ def _components(pts: np.ndarray, radius: float) -> np.ndarray:
     return connected_components(graph, directed=False)[1]
 
 
+def object_region(xyz: np.ndarray, settings: GeometricSettings = GeometricSettings()) -> np.ndarray | None:
+    """(M,) bool: the points of a levelled (M, 3) cloud (metres, z up; voxel-sampled for speed) that may
+    belong to objects on the support (steps 2-4 of the module docstring: inside the support's footprint,
+    between `plane_distance` and `max_object_height` above it); None when no support plane is found."""
+    s = settings
+    h = support_plane(xyz[:, 2], s)
+    if h is None:
+        return None
+    on_plane = np.flatnonzero(np.abs(xyz[:, 2] - h) < s.plane_distance)
+    table = on_plane[_largest_patch(xyz[on_plane, :2], s.support_radius)]  # not walls crossing its height
+    inside = _inside_hull(xyz[:, :2], xyz[table, :2], s.footprint_margin)
+    rel = xyz[:, 2] - h
+    return inside & (rel > s.plane_distance) & (rel < s.max_object_height)
+
+
 def segment_geometric(coord: np.ndarray, settings: GeometricSettings = GeometricSettings()):
     """Class-agnostic instances of a levelled (N, 3) cloud (metres, z up); a SceneOutput (module docstring)."""
     from training.inference.segment import SceneOutput
@@ -147,13 +162,9 @@ def segment_geometric(coord: np.ndarray, settings: GeometricSettings = Geometric
     vox = xyz[first]
     inst_vox = np.zeros(len(vox), np.int64)
     scores = np.zeros(0, np.float32)
-    h = support_plane(vox[:, 2], s)
-    if h is not None:
-        on_plane = np.flatnonzero(np.abs(vox[:, 2] - h) < s.plane_distance)
-        table = on_plane[_largest_patch(vox[on_plane, :2], s.support_radius)]  # not walls crossing its height
-        inside = _inside_hull(vox[:, :2], vox[table, :2], s.footprint_margin)
-        rel = vox[:, 2] - h
-        obj = np.flatnonzero(inside & (rel > s.plane_distance) & (rel < s.max_object_height))
+    region = object_region(vox, s)
+    if region is not None:
+        obj = np.flatnonzero(region)
         if len(obj):
             comp = _components(vox[obj], s.cluster_radius)
             sizes = np.bincount(comp)

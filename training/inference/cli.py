@@ -133,23 +133,26 @@ def frame_inputs(args: argparse.Namespace) -> tuple[list[str], list]:
 
 
 def _segmenter(args: argparse.Namespace):
-    """(the segmenter of --model, its instance settings or None for the geometric baseline)."""
+    """(the segmenter of --model, its learned instance settings or None for the geometric baseline, the
+    --combine mode in effect: geometric or none)."""
+    from training.inference.consensus import ConsensusSegmenter, with_combine
     from training.inference.segment import Segmenter
     from training.models_zoo import resolve_model
 
     if str(args.model) == GEOMETRIC:
         from training.baselines.geometric import GeometricSegmenter
 
-        return GeometricSegmenter(), None
+        return GeometricSegmenter(), None, "none"
     seg = Segmenter.from_checkpoint(resolve_model(args.model), device=args.device, scorenet=args.scorenet)
-    # the defaults scaled to the model's voxel size, then what the command line sets
+    # the defaults scaled to the model's voxel size and the checkpoint's own, then what the command line sets
     cfg = seg.instances
     cfg = dataclasses.replace(cfg, nms_iou=args.nms_iou, clustering=dataclasses.replace(
-        cfg.clustering, method=args.method, class_agnostic=args.class_agnostic))
+        cfg.clustering, method=args.method or cfg.clustering.method, class_agnostic=args.class_agnostic))
     if args.min_points is not None:
         cfg = dataclasses.replace(cfg, min_points=args.min_points,
                                   clustering=dataclasses.replace(cfg.clustering, min_points=args.min_points))
-    return dataclasses.replace(seg, instances=cfg), cfg
+    seg = with_combine(dataclasses.replace(seg, instances=cfg), args.combine)
+    return seg, cfg, GEOMETRIC if isinstance(seg, ConsensusSegmenter) else "none"
 
 
 #: `--model geometric`: the support-plane + Euclidean-clustering baseline, no checkpoint.
@@ -172,7 +175,7 @@ def run_segment(args: argparse.Namespace) -> int:
     out = ensure_writable_dir(args.out)
     for source, name in renamed.items():
         print(f"segment: {show(source)}: its name cannot be a file name; written as {name}.npz", file=sys.stderr)
-    seg, cfg = _segmenter(args)
+    seg, cfg, combine = _segmenter(args)
     level = None if args.no_level else LevelSettings(plane_height=args.plane_height)
     with contextlib.ExitStack() as stack:
         rec = None
@@ -203,7 +206,8 @@ def run_segment(args: argparse.Namespace) -> int:
             "scorenet": None if args.scorenet is None else str(args.scorenet),
             "label_map": "objects" if cfg is None else seg.label_map.name,
             "voxel_size": seg.settings.voxel if cfg is None else seg.voxel_size,
-            "method": GEOMETRIC if cfg is None else args.method,
+            "method": GEOMETRIC if cfg is None else cfg.clustering.method,
+            "combine": combine,
             "nms_iou": args.nms_iou,
             "min_points": seg.settings.min_points if cfg is None else cfg.min_points,
             "clustering": config_to_dict(seg.settings if cfg is None else cfg.clustering),
@@ -249,8 +253,13 @@ def register_segment(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument("--device", default="auto", help="auto, cpu, cuda or cuda:N (default auto)")
     p.add_argument(
-        "--method", default="boundary", choices=("boundary", "dual"), help="clustering (default boundary)"
+        "--method", default=None, choices=("boundary", "dual"),
+        help="clustering (default: the model's, boundary unless its checkpoint says otherwise)"
     )
+    p.add_argument("--combine", default="model", choices=("model", "geometric", "none"),
+                   help="combine the model's instances with the geometric baseline's (training/inference/consensus.py): "
+                   "`model` does what the checkpoint records (the shipped `objects` model: geometric), `none` keeps the "
+                   "model's own")
     p.add_argument("--nms-iou", type=float, default=0.3, help="NMS mask-IoU threshold (default 0.3)")
     p.add_argument("--class-agnostic", action="store_true",
                    help="cluster object points whatever their predicted class (instances take the majority class)")

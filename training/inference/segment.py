@@ -13,7 +13,7 @@ The result is what `training.evaluation.predictions` writes and `tabletop evalua
 from __future__ import annotations
 
 import os
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -24,8 +24,10 @@ from loaders.label_maps import LoaderLabelMap, get_label_map
 from loaders.torch.collate import collate_points
 from loaders.torch.dataset import to_tensors
 from loaders.torch.transforms import GridSample
+from toolkit.config import config_from_dict, config_to_dict
 from toolkit.errors import ConfigError, ContractError
 from training.devices import resolve_device as _resolve_device
+from training.instances.clustering import ClusterConfig
 from training.instances.pipeline import (
     InstanceConfig,
     instance_config_for,
@@ -69,6 +71,8 @@ class Segmenter:
         device: where the network runs.
         scorenet: optional proposal scorer (its feat_dim must equal the network's feature width).
         instances: clustering / NMS settings.
+        inference: the checkpoint's inference settings (`training.checkpoint.INFERENCE_KEYS`), {} for none;
+            `instances` already holds its clustering ones.
     """
 
     model: nn.Module
@@ -77,6 +81,7 @@ class Segmenter:
     device: torch.device
     scorenet: ScoreNet | None = None
     instances: InstanceConfig = field(default_factory=InstanceConfig)
+    inference: dict = field(default_factory=dict)
 
     @classmethod
     def from_checkpoint(
@@ -88,13 +93,14 @@ class Segmenter:
     ) -> Segmenter:
         """Load a training checkpoint (training.checkpoint.load_model) and optionally a ScoreNet file.
 
-        `instances` defaults to the instance settings scaled to the model's voxel size (`instance_config_for`).
+        `instances` defaults to the instance settings scaled to the model's voxel size (`instance_config_for`),
+        then the clustering settings the checkpoint records for inference (its `provenance.inference`).
         """
-        from training.checkpoint import load_model
+        from training.checkpoint import load_model_and_inference
         from training.instances.scorenet import load_scorenet
 
         dev = resolve_device(device)
-        model, cfg = load_model(Path(path), device=dev)
+        model, cfg, inference = load_model_and_inference(Path(path), device=dev)
         from training.models_zoo import label_map_spec
 
         lm = get_label_map(label_map_spec(cfg.data.label_map))
@@ -105,7 +111,13 @@ class Segmenter:
             )
         net = None if scorenet is None else load_scorenet(scorenet, device=dev)
         voxel = float(cfg.data.voxel_size)
-        return cls(model, lm, voxel, dev, net, instances or instance_config_for(voxel))
+        if instances is None:
+            instances = instance_config_for(voxel)
+            if inference.get("clustering"):
+                instances = replace(instances, clustering=config_from_dict(
+                    ClusterConfig, {**config_to_dict(instances.clustering), **inference["clustering"]},
+                    f"{path}: provenance.inference.clustering."))
+        return cls(model, lm, voxel, dev, net, instances, inference)
 
     @torch.no_grad()
     def forward_voxels(self, coord: np.ndarray, color: np.ndarray) -> tuple[np.ndarray, np.ndarray, dict]:

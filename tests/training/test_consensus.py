@@ -1,0 +1,183 @@
+"""The consensus of a learned model and the geometric baseline (training/inference/consensus.py).
+
+On a cloud whose answer is known by construction (floor, table top at 0.75 m, boxes on it; two of them
+touching, which Euclidean clustering merges), with "learned" outputs written by hand to fail the way a
+network does (one box split in two, one fragment on the floor, the touching boxes apart):
+agreement ranks first and fills the baseline's mask with the net's points the baseline left out (not
+those of another segment), the touching boxes come out apart (the net splits the baseline's one segment), a candidate whose points a better one took is dropped, and
+the result beats both inputs on the ground truth. The IoU table agrees with a direct computation, and `with_combine` / a checkpoint's
+inference record choose the combination (one clear error for a bad record).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch
+
+from toolkit.errors import ConfigError
+from training.baselines.geometric import OBJECT_ID, segment_geometric
+from training.inference.consensus import (
+    ConsensusSegmenter,
+    ConsensusSettings,
+    _pair_iou,
+    combine_instances,
+    with_combine,
+)
+from training.inference.segment import SceneOutput
+
+TABLE = 0.75
+
+
+def _box(rng, centre, size, n=3000):
+    u = rng.uniform(-0.5, 0.5, (n, 3))
+    face = rng.integers(0, 5, n)
+    axis = np.where(face < 2, 0, np.where(face < 4, 1, 2))
+    u[np.arange(n), axis] = np.where((face % 2 == 0) | (face == 4), 0.5, -0.5)
+    return np.asarray(centre) + u * size + [0, 0, size[2] / 2]
+
+
+@pytest.fixture(scope="module")
+def cloud():
+    """(xyz (N, 3) float32, ground-truth instance (N,): 1 box A, 2 and 3 touching boxes B and C, 4 box D)."""
+    rng = np.random.default_rng(0)
+    floor = np.c_[rng.uniform(-2, 2, (30000, 2)), rng.normal(0, 0.002, 30000)]
+    table = np.c_[rng.uniform(-0.6, 0.6, (20000, 1)), rng.uniform(-0.4, 0.4, (20000, 1)),
+                  TABLE + rng.normal(0, 0.002, 20000)]
+    a = _box(rng, [-0.3, 0.0, TABLE], np.array([0.1, 0.1, 0.12]))
+    b = _box(rng, [0.1, 0.0, TABLE], np.array([0.1, 0.1, 0.1]))
+    c = _box(rng, [0.2, 0.0, TABLE], np.array([0.1, 0.1, 0.06]))  # touches b
+    d = _box(rng, [0.3, 0.3, TABLE], np.array([0.06, 0.06, 0.2]))
+    xyz = np.concatenate([floor, table, a, b, c, d]).astype(np.float32)
+    gt = np.concatenate([np.zeros(len(floor) + len(table)), np.full(len(a), 1), np.full(len(b), 2),
+                         np.full(len(c), 3), np.full(len(d), 4)]).astype(np.int64)
+    return xyz, gt
+
+
+def _learned(xyz, gt):
+    """A network's typical output: A whole (with its bottom rows), B and C apart, D split at mid-height,
+    a fragment on the floor."""
+    inst = np.zeros(len(gt), np.int64)
+    inst[gt == 1] = 1
+    inst[gt == 2] = 2
+    inst[gt == 3] = 3
+    d = gt == 4
+    inst[d & (xyz[:, 2] < TABLE + 0.1)] = 4
+    inst[d & (xyz[:, 2] >= TABLE + 0.1)] = 5
+    inst[np.flatnonzero(gt == 0)[:400]] = 6  # 400 floor points
+    scores = np.full(6, 0.9, np.float32)
+    return SceneOutput(semantic=np.where(inst > 0, OBJECT_ID, 1), instance=inst, scores=scores,
+                       classes=np.full(6, OBJECT_ID), num_voxels=len(gt))
+
+
+def _ious(pred, gt):
+    """{gt instance: best IoU of a predicted instance}."""
+    out = {}
+    for g in range(1, gt.max() + 1):
+        m = gt == g
+        out[g] = max((np.sum(m & (pred == p)) / np.sum(m | (pred == p)) for p in range(1, pred.max() + 1)), default=0.0)
+    return out
+
+
+def test_agreement_ranks_first_and_the_combination_beats_both_inputs(cloud):
+    xyz, gt = cloud
+    learned = _learned(xyz, gt)
+    geometric = segment_geometric(xyz)
+    geo = _ious(geometric.instance, gt)
+    assert geo[1] > 0.9 and geo[4] > 0.9 and min(geo[2], geo[3]) < 0.8  # the baseline merges B and C
+    out = combine_instances(xyz, learned, geometric)
+    ious = _ious(out.instance, gt)
+    assert all(v > 0.9 for v in ious.values()), ious  # A, B, C and D each found whole
+    # scores fall with the instance number: A and D (agreed with the baseline) and B and C (the baseline's one
+    # segment, split by the net) rank in the agreement band, the net's lone floor fragment last, below it
+    assert np.all(np.diff(out.scores) <= 0)
+    assert out.instance.max() == 5 and np.all(out.scores[:4] > 2 / 3) and out.scores[4] < 1 / 3
+    assert np.array_equal(out.instance == 5, learned.instance == 6)
+    # A's instance is the baseline's A filled with the net's A where the baseline has no instance: its bottom
+    # rows (below the baseline's plane band) included
+    geo_a = int(np.bincount(geometric.instance[gt == 1]).argmax())
+    a = out.instance == int(np.bincount(out.instance[gt == 1]).argmax())
+    assert np.array_equal(a, (geometric.instance == geo_a) | ((learned.instance == 1) & (geometric.instance == 0)))
+    assert not np.all(geometric.instance[gt == 1] == geo_a)  # which the baseline alone cuts off
+    # D's upper half agrees with the baseline's D; the lower half, most of its points taken, is dropped
+    assert np.sum(out.instance[gt == 4] > 0) > 0.9 * np.sum(gt == 4)
+    # instance points are objects; the others keep the net's semantic label
+    off = out.instance == 0
+    assert np.all(out.semantic[~off] == OBJECT_ID) and np.array_equal(out.semantic[off], learned.semantic[off])
+    again = combine_instances(xyz, learned, geometric)
+    assert np.array_equal(again.instance, out.instance) and np.array_equal(again.scores, out.scores)
+
+
+def test_an_agreed_mask_does_not_take_another_segments_points(cloud):
+    """The net's A also covers 300 points of D (a net merging a neighbour into an object): A still agrees with
+    the baseline's A, and D keeps every point the baseline gave it."""
+    xyz, gt = cloud
+    learned = _learned(xyz, gt)
+    inst = learned.instance.copy()
+    inst[np.flatnonzero(gt == 4)[:300]] = 1
+    greedy = SceneOutput(semantic=learned.semantic, instance=inst, scores=learned.scores, classes=learned.classes,
+                         num_voxels=learned.num_voxels)
+    geometric = segment_geometric(xyz)
+    out = combine_instances(xyz, greedy, geometric)
+    geo_d = geometric.instance == int(np.bincount(geometric.instance[gt == 4]).argmax())
+    d = int(np.bincount(out.instance[geo_d]).argmax())
+    assert d > 0 and np.all(out.instance[geo_d] == d)
+    assert not np.any(out.instance[gt == 1] == d)
+
+
+def test_a_lone_learned_mask_ranks_below_a_lone_geometric_one_of_its_size(cloud):
+    xyz, gt = cloud
+    geometric = segment_geometric(xyz)
+    none = SceneOutput(semantic=np.ones(len(gt), np.int64), instance=np.zeros(len(gt), np.int64),
+                       scores=np.zeros(0, np.float32), classes=np.zeros(0, np.int64), num_voxels=len(gt))
+    alone_g = combine_instances(xyz, none, geometric)
+    alone_l = combine_instances(xyz, geometric, SceneOutput(
+        semantic=none.semantic, instance=none.instance, scores=none.scores, classes=none.classes, num_voxels=0))
+    assert np.array_equal(alone_g.instance, alone_l.instance)  # the same masks, alone either way
+    assert np.allclose(alone_l.scores, ConsensusSettings().learned_alone * alone_g.scores)
+    assert np.all(alone_g.scores < 1 / 3)
+
+
+def test_keep_share_drops_a_candidate_whose_points_were_taken(cloud):
+    xyz, gt = cloud
+    learned = _learned(xyz, gt)
+    geometric = segment_geometric(xyz)
+    strict = combine_instances(xyz, learned, geometric, ConsensusSettings(keep_share=1.0))
+    loose = combine_instances(xyz, learned, geometric, ConsensusSettings(keep_share=0.0))
+    assert loose.instance.max() > strict.instance.max()
+    # with keep_share 0 a candidate keeps whatever points are left; each point still has one instance
+    assert np.all(np.isin(np.unique(loose.instance), np.arange(loose.instance.max() + 1)))
+
+
+def test_pair_iou_agrees_with_a_direct_computation():
+    rng = np.random.default_rng(1)
+    a = rng.integers(0, 5, 3000)
+    b = rng.integers(0, 4, 3000)
+    table = _pair_iou(a, 4, b, 3)
+    for i in range(1, 5):
+        for j in range(1, 4):
+            inter = np.sum((a == i) & (b == j))
+            assert table[i - 1, j - 1] == pytest.approx(inter / np.sum((a == i) | (b == j)))
+
+
+class _Net(torch.nn.Module):
+    def __init__(self):
+        super().__init__()
+        self.w = torch.nn.Parameter(torch.zeros(1))
+
+
+def test_with_combine_follows_the_checkpoint_record_unless_told():
+    from dataclasses import replace
+
+    from loaders.label_maps import get_label_map
+    from training.inference.segment import Segmenter
+
+    seg = Segmenter(_Net(), get_label_map("toscene52"), 0.01, torch.device("cpu"))
+    assert with_combine(seg) is seg and with_combine(seg, "none") is seg
+    assert isinstance(with_combine(seg, "geometric"), ConsensusSegmenter)
+    rec = replace(seg, inference={"combine": "geometric"})
+    assert isinstance(with_combine(rec), ConsensusSegmenter) and with_combine(rec, "none") is rec
+    with pytest.raises(ConfigError, match="provenance.inference.combine is 'both'"):
+        with_combine(replace(seg, inference={"combine": "both"}))
+    with pytest.raises(ConfigError, match="--combine 'all'"):
+        with_combine(seg, "all")
