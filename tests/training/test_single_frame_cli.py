@@ -116,18 +116,38 @@ def test_three_files_same_as_folder_and_deterministic(frame, tmp_path):
 
 
 def test_objects_model_on_a_frame(frame, tmp_path):
-    """The shipped class-agnostic model runs on the frame's levelled points; object vs background is
-    mostly right against the renderer's labels (a floor for it, not a tuned score)."""
+    """The shipped class-agnostic model runs on the frame's levelled points, combined with the geometric
+    baseline as its checkpoint records: the instances are exactly `combine_instances` of the net's own
+    (`--combine none`) and the baseline's (`--model geometric`) outputs on the same points, and object vs
+    background is mostly right against the renderer's labels (a floor for it, not a tuned score)."""
+    from training.inference.consensus import combine_instances
+    from training.inference.segment import SceneOutput
+
     root, view = frame
-    out = tmp_path / "o"
-    assert _segment([str(root), "--model", "objects", "--out", str(out), "--device", "cpu"]) == 0
-    with np.load(out / "table.npz") as z:
-        pixel, sem, inst = z["pixel"], z["semantic"], z["instance"]
-    gt_obj = view.instance.ravel()[pixel] > 0
-    acc = np.mean((sem == 41) == gt_obj)
+    runs = {}
+    for name, extra in (("o", []), ("net", ["--combine", "none"]), ("geo", None)):
+        out = tmp_path / name
+        model = ["--model", "geometric"] if extra is None else ["--model", "objects", "--device", "cpu", *extra]
+        assert _segment([str(root), *model, "--out", str(out)]) == 0
+        with np.load(out / "table.npz") as z:
+            runs[name] = {k: z[k] for k in ("xyz", "pixel", "semantic", "instance", "scores")}
+        runs[name]["run"] = json.loads((out / "segment.json").read_text())
+    assert runs["o"]["run"]["combine"] == "geometric" and runs["net"]["run"]["combine"] == "none"
+    o = runs["o"]
+    assert all(np.array_equal(o[k], runs[r][k]) for r in ("net", "geo") for k in ("xyz", "pixel"))
+
+    def output(r):
+        return SceneOutput(semantic=r["semantic"], instance=r["instance"], scores=r["scores"],
+                           classes=np.full(len(r["scores"]), 41), num_voxels=0)
+
+    expect = combine_instances(o["xyz"], output(runs["net"]), output(runs["geo"]))
+    assert np.array_equal(o["instance"], expect.instance) and np.allclose(o["scores"], expect.scores)
+    assert np.array_equal(o["semantic"], expect.semantic)
+    gt_obj = view.instance.ravel()[o["pixel"]] > 0
+    acc = np.mean((o["semantic"] == 41) == gt_obj)
     assert acc > 0.8, acc
-    mask = np.asarray(Image.open(out / "table_instances.png"))
-    assert np.array_equal(mask.ravel()[pixel], inst)
+    mask = np.asarray(Image.open(tmp_path / "o" / "table_instances.png"))
+    assert np.array_equal(mask.ravel()[o["pixel"]], o["instance"])
 
 
 def test_bad_frame_inputs_are_one_line_errors(frame, tmp_path, capsys):

@@ -22,9 +22,9 @@ Where both produce the same segment it is almost always an object. So, in one le
    a learned mask alone   -> score `learned_alone` * size / 3 (the net's lone segments are more often
                             fragments of bowls and large objects than the geometry's);
    size = v / (v + 100) with v the mask's occupied `size_voxel` cells (the baseline's own size score).
-5. Points: the candidates claim their points in decreasing score (ties: agreed pairs and split parts, then
-   learned, then geometric masks, each in instance order). One that would keep fewer than `keep_share` of its points, or
-   fewer than `min_points`, is dropped and claims nothing.
+5. Points: the candidates claim their points in decreasing score (ties: agreed pairs and split parts,
+   then learned, then geometric masks, each in instance order). One that would keep fewer than
+   `keep_share` of its points, or fewer than `min_points`, is dropped and claims nothing.
 
 Output: a SceneOutput whose instances are numbered 1..K in decreasing score, with the `objects` label
 map's raw ids: object (41) for every point of an instance, else the learned model's semantic label.
@@ -73,12 +73,14 @@ def _intersections(a: np.ndarray, ka: int, b: np.ndarray, kb: int) -> np.ndarray
     return inter[1:, 1:]
 
 
+def _iou(inter: np.ndarray, size_a: np.ndarray, size_b: np.ndarray) -> np.ndarray:
+    """(ka, kb) IoU from shared points (ka, kb) and the masks' points (ka,), (kb,)."""
+    return inter / np.maximum(size_a[:, None] + size_b[None, :] - inter, 1)
+
+
 def _pair_iou(a: np.ndarray, ka: int, b: np.ndarray, kb: int) -> np.ndarray:
     """(ka, kb) point IoU of the instances 1..ka of labels a and 1..kb of labels b ((N,) int64, 0 = none)."""
-    inter = _intersections(a, ka, b, kb)
-    size_a = np.bincount(a, minlength=ka + 1)[1:]
-    size_b = np.bincount(b, minlength=kb + 1)[1:]
-    return inter / np.maximum(size_a[:, None] + size_b[None, :] - inter, 1)
+    return _iou(_intersections(a, ka, b, kb), np.bincount(a, minlength=ka + 1)[1:], np.bincount(b, minlength=kb + 1)[1:])
 
 
 def _splits(inter: np.ndarray, size_l: np.ndarray, size_g: np.ndarray, paired_l: set, paired_g: set,
@@ -145,8 +147,7 @@ def combine_instances(coord: np.ndarray, learned, geometric, settings: Consensus
 
     inter = _intersections(li, kl, gi, kg)
     points_l, points_g = np.bincount(li, minlength=kl + 1)[1:], np.bincount(gi, minlength=kg + 1)[1:]
-    iou = inter / np.maximum(points_l[:, None] + points_g[None, :] - inter, 1)
-    pairs = _agreed_pairs(iou, s.agree_iou)
+    pairs = _agreed_pairs(_iou(inter, points_l, points_g), s.agree_iou)
     paired_l, paired_g = {a for a, _ in pairs}, {b for _, b in pairs}
     splits = _splits(inter, points_l, points_g, paired_l, paired_g, s.split_inside, s.split_cover)
     split_l = {a for parts in splits.values() for a in parts}
