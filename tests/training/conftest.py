@@ -21,14 +21,15 @@ OBJECTS = ((45, (200, 40, 40)), (57, (40, 180, 60)), (75, (50, 70, 210)))
 TABLE_ID, TABLE_COLOUR, TABLE_Z = 7, (150, 110, 70), 0.75
 
 
-def _box(rng, n, centre, size):
+def box_points(rng, n, centre, size):
+    """(n, 3) points on the sides and top of a box of `size` (3,) standing with its bottom centre at `centre`."""
     u = rng.uniform(-0.5, 0.5, (n, 3))
     face = rng.integers(0, 5, n)  # 4 sides + top (the bottom lies on the table)
     axis = np.where(face < 2, 0, np.where(face < 4, 1, 2))
     sign = np.where(face % 2 == 0, 0.5, -0.5)
     sign[face == 4] = 0.5
     u[np.arange(n), axis] = sign
-    return centre + u * size + np.array([0, 0, size[2] / 2])
+    return np.asarray(centre) + u * size + np.array([0, 0, size[2] / 2])
 
 
 def _cylinder(rng, n, centre, radius, height):
@@ -57,7 +58,7 @@ def scene_arrays(seed: int, points: int = 3000) -> dict[str, np.ndarray]:
     spots = spots + rng.uniform(-0.03, 0.03, spots.shape)
     base = [np.array([x, y, TABLE_Z]) for x, y in spots]
     parts = [
-        _box(rng, n_obj, base[0], rng.uniform([0.08, 0.06, 0.06], [0.12, 0.1, 0.12])),
+        box_points(rng, n_obj, base[0], rng.uniform([0.08, 0.06, 0.06], [0.12, 0.1, 0.12])),
         _cylinder(rng, n_obj, base[1], rng.uniform(0.03, 0.05), rng.uniform(0.08, 0.14)),
         _sphere(rng, n_obj, base[2] + np.array([0, 0, 0.0]), rng.uniform(0.04, 0.06)),
     ]

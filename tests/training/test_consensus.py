@@ -14,6 +14,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import torch
+from conftest import box_points
 
 from toolkit.errors import ConfigError
 from training.baselines.geometric import OBJECT_ID, segment_geometric
@@ -29,14 +30,6 @@ from training.inference.segment import SceneOutput
 TABLE = 0.75
 
 
-def _box(rng, centre, size, n=3000):
-    u = rng.uniform(-0.5, 0.5, (n, 3))
-    face = rng.integers(0, 5, n)
-    axis = np.where(face < 2, 0, np.where(face < 4, 1, 2))
-    u[np.arange(n), axis] = np.where((face % 2 == 0) | (face == 4), 0.5, -0.5)
-    return np.asarray(centre) + u * size + [0, 0, size[2] / 2]
-
-
 @pytest.fixture(scope="module")
 def cloud():
     """(xyz (N, 3) float32, ground-truth instance (N,): 1 box A, 2 and 3 touching boxes B and C, 4 box D)."""
@@ -44,10 +37,10 @@ def cloud():
     floor = np.c_[rng.uniform(-2, 2, (30000, 2)), rng.normal(0, 0.002, 30000)]
     table = np.c_[rng.uniform(-0.6, 0.6, (20000, 1)), rng.uniform(-0.4, 0.4, (20000, 1)),
                   TABLE + rng.normal(0, 0.002, 20000)]
-    a = _box(rng, [-0.3, 0.0, TABLE], np.array([0.1, 0.1, 0.12]))
-    b = _box(rng, [0.1, 0.0, TABLE], np.array([0.1, 0.1, 0.1]))
-    c = _box(rng, [0.2, 0.0, TABLE], np.array([0.1, 0.1, 0.06]))  # touches b
-    d = _box(rng, [0.3, 0.3, TABLE], np.array([0.06, 0.06, 0.2]))
+    a = box_points(rng, 3000, [-0.3, 0.0, TABLE], np.array([0.1, 0.1, 0.12]))
+    b = box_points(rng, 3000, [0.1, 0.0, TABLE], np.array([0.1, 0.1, 0.1]))
+    c = box_points(rng, 3000, [0.2, 0.0, TABLE], np.array([0.1, 0.1, 0.06]))  # touches b
+    d = box_points(rng, 3000, [0.3, 0.3, TABLE], np.array([0.06, 0.06, 0.2]))
     xyz = np.concatenate([floor, table, a, b, c, d]).astype(np.float32)
     gt = np.concatenate([np.zeros(len(floor) + len(table)), np.full(len(a), 1), np.full(len(b), 2),
                          np.full(len(c), 3), np.full(len(d), 4)]).astype(np.int64)

@@ -9,27 +9,20 @@ floor), the boxes are the instances, two boxes 3 cm apart are two instances and 
 from __future__ import annotations
 
 import numpy as np
+from conftest import box_points
 
 from training.baselines.geometric import GeometricSettings, segment_geometric, support_plane
 
 TABLE = 0.75
 
 
-def _box(rng, centre, size, n=3000):
-    u = rng.uniform(-0.5, 0.5, (n, 3))
-    face = rng.integers(0, 5, n)
-    axis = np.where(face < 2, 0, np.where(face < 4, 1, 2))
-    u[np.arange(n), axis] = np.where((face % 2 == 0) | (face == 4), 0.5, -0.5)
-    return np.asarray(centre) + u * size + [0, 0, size[2] / 2]
-
-
 def _scene(rng, gap: float):
     floor = np.c_[rng.uniform(-2, 2, (40000, 2)), rng.normal(0, 0.002, 40000)]
     table = np.c_[rng.uniform(-0.6, 0.6, (20000, 1)), rng.uniform(-0.4, 0.4, (20000, 1)), TABLE + rng.normal(0, 0.002, 20000)]
-    a = _box(rng, [-0.3, 0.0, TABLE], np.array([0.1, 0.1, 0.12]))
-    b = _box(rng, [-0.3 + 0.1 + gap, 0.0, TABLE], np.array([0.1, 0.1, 0.08]))
-    c = _box(rng, [0.3, 0.2, TABLE], np.array([0.06, 0.06, 0.2]))
-    shelf = _box(rng, [1.2, 0.0, 0.0], np.array([0.3, 0.3, 1.0]))  # beside the table, off its footprint
+    a = box_points(rng, 3000, [-0.3, 0.0, TABLE], np.array([0.1, 0.1, 0.12]))
+    b = box_points(rng, 3000, [-0.3 + 0.1 + gap, 0.0, TABLE], np.array([0.1, 0.1, 0.08]))
+    c = box_points(rng, 3000, [0.3, 0.2, TABLE], np.array([0.06, 0.06, 0.2]))
+    shelf = box_points(rng, 3000, [1.2, 0.0, 0.0], np.array([0.3, 0.3, 1.0]))  # beside the table, off its footprint
     xyz = np.concatenate([floor, table, a, b, c, shelf])
     label = np.concatenate([np.zeros(len(floor) + len(table)), np.full(len(a), 1), np.full(len(b), 2),
                             np.full(len(c), 3), np.zeros(len(shelf))]).astype(int)
