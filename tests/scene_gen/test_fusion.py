@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 import trimesh
 
 from scene_gen.fusion.labelling import label_exact
@@ -11,6 +12,7 @@ from scene_gen.sensor.raycast import RaycastRenderer
 from scene_gen.sensor.trajectory import look_at
 from toolkit.contracts import Camera, CameraIntrinsics, MeshAsset, Scene, SceneElement
 from toolkit.conventions import IGNORE_LABEL
+from toolkit.errors import ContractError
 
 
 def _scene():
@@ -87,8 +89,6 @@ def test_a_pooled_grid_fuses_like_a_new_one():
     assert len(again.xyz) == len(fresh.xyz)
     assert np.array_equal(again.xyz, fresh.xyz) and np.array_equal(again.color, fresh.color)
     assert np.array_equal(again.normal, fresh.normal)
-    import pytest
-    from toolkit.errors import ContractError
     with pytest.raises(ContractError, match="after release"):
         fuser.extract()
 
