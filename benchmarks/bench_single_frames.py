@@ -190,11 +190,11 @@ def sidecar_list(folders: list[str], count: int, split: str | None, exclude: set
     return out[:count]
 
 
-def load_models(specs: list[str], method: str | None = None, combine: str = "model"):
+def load_models(specs: list[str], method: str | None = None, combine: str = "model", cluster: dict | None = None):
     """{name: segmenter} of `--models` entries: `geometric`, a shipped name or file, or NAME=PATH, each
     optionally with `+geometric` / `+none` (combined with the geometric baseline or not, as `tabletop segment
     --combine`; default `combine`, "model": what the checkpoint says) and `@boundary` / `@dual` (its
-    clustering; default `method`, None: the model's)."""
+    clustering; default `method`, None: the model's); `cluster`: ClusterConfig fields set on every learned model."""
     from training.baselines.geometric import GeometricSegmenter
     from training.inference.consensus import with_combine
     from training.inference.segment import Segmenter
@@ -208,14 +208,18 @@ def load_models(specs: list[str], method: str | None = None, combine: str = "mod
         path = path or name
         if own and own not in ("boundary", "dual"):
             raise SystemExit(f"--models {spec}@{own}: the clustering is boundary or dual")
+        if name in segs:
+            raise SystemExit(f"--models: two entries named {name!r}; give one a name (NAME={path}{'+' + mix if mix else ''})")
         if path == "geometric":
             segs[name] = GeometricSegmenter()
             continue
         seg = Segmenter.from_checkpoint(resolve_model(path), device="cpu")
-        if own or method:
+        if own or method or cluster:
             inst = seg.instances
+            fields = {k: type(getattr(inst.clustering, k))(v) for k, v in (cluster or {}).items()}
+            fields.update({"method": own or method} if own or method else {})
             seg = dataclasses.replace(seg, instances=dataclasses.replace(
-                inst, clustering=dataclasses.replace(inst.clustering, method=own or method)))
+                inst, clustering=dataclasses.replace(inst.clustering, **fields)))
         segs[name] = with_combine(seg, mix or combine)
     return segs
 
@@ -239,6 +243,8 @@ def main(argv=None) -> int:
                    help="clustering of the learned models (default: segment's, boundary)")
     p.add_argument("--combine", choices=("model", "geometric", "none"), default="model",
                    help="the learned models' instances with the geometric baseline's (as tabletop segment --combine)")
+    p.add_argument("--cluster", nargs="*", default=[], metavar="KEY=VALUE",
+                   help="clustering settings of the learned models (ClusterConfig fields, e.g. boundary_scale=4)")
     p.add_argument("--touch", type=float, default=0.01)
     p.add_argument("--out", default=None, help="JSON file of the results")
     args = p.parse_args(argv)
@@ -255,7 +261,13 @@ def main(argv=None) -> int:
         match_scene,
     )
 
-    segs = load_models(args.models, args.method, args.combine)
+    cluster = {}
+    for item in args.cluster:
+        key, sep, value = item.partition("=")
+        if not sep:
+            raise SystemExit(f"--cluster {item!r}: expected KEY=VALUE")
+        cluster[key] = value
+    segs = load_models(args.models, args.method, args.combine, cluster)
     cfg = InstanceEvalConfig(classes=(OBJECT,))
     table = set(int(i) for i in tabletop_ids())
     held = set(args.hold_out)
@@ -305,7 +317,7 @@ def main(argv=None) -> int:
         print(f"{sidecar.name}: {counts['frames']} frames so far", file=sys.stderr, flush=True)
     result = {"frames": counts["frames"], "scenes": len(sidecars), "views": args.views, "counts": counts,
               "sidecars": args.sidecars, "split": args.split, "exclude_classes": args.exclude_classes,
-              "hold_out": sorted(held), "method": args.method, "combine": args.combine, "models_given": args.models, "centre": args.centre, "true_pose": args.true_pose,
+              "hold_out": sorted(held), "method": args.method, "combine": args.combine, "cluster": cluster, "models_given": args.models, "centre": args.centre, "true_pose": args.true_pose,
               "level_failures": level_fail, "models": {}}
     for m in segs:
         rep = {k: evaluate_instances(v, cfg) for k, v in matches[m].items()}
