@@ -165,7 +165,10 @@ def test_with_combine_follows_the_checkpoint_record_unless_told():
     from loaders.label_maps import get_label_map
     from training.inference.segment import Segmenter
 
-    seg = Segmenter(_Net(), get_label_map("toscene52"), 0.01, torch.device("cpu"))
+    from training.models_zoo import label_map_spec
+
+    objects_map = get_label_map(label_map_spec("training/configs/objects_map.yaml"))
+    seg = Segmenter(_Net(), objects_map, 0.01, torch.device("cpu"))
     assert with_combine(seg) is seg and with_combine(seg, "none") is seg
     assert isinstance(with_combine(seg, "geometric"), ConsensusSegmenter)
     rec = replace(seg, inference={"combine": "geometric"})
@@ -174,3 +177,8 @@ def test_with_combine_follows_the_checkpoint_record_unless_told():
         with_combine(replace(seg, inference={"combine": "both"}))
     with pytest.raises(ConfigError, match="--combine 'all'"):
         with_combine(seg, "all")
+    # a model that names classes keeps them: the combination would relabel every instance "object"
+    named = replace(seg, label_map=get_label_map("toscene52"))
+    assert with_combine(named) is named
+    with pytest.raises(ConfigError, match="class-agnostic models .* has 52 object classes"):
+        with_combine(named, "geometric")

@@ -221,4 +221,12 @@ def with_combine(seg, combine: str = "model"):
     mode = seg.inference.get("combine", "none") if combine == "model" else combine
     if mode not in (GEOMETRIC, "none"):
         raise ConfigError(f"the checkpoint's provenance.inference.combine is {mode!r}; expected geometric or none")
-    return ConsensusSegmenter(seg) if mode == GEOMETRIC else seg
+    if mode != GEOMETRIC:
+        return seg
+    from training.instances.pipeline import object_classes_of
+
+    named = int(object_classes_of(seg.label_map).sum())
+    if named != 1:
+        raise ConfigError(f"--combine geometric is for class-agnostic models (one object class, as the `objects` "
+                          f"label map); this model's label map {seg.label_map.name!r} has {named} object classes")
+    return ConsensusSegmenter(seg)
