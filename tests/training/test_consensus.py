@@ -164,7 +164,6 @@ def test_with_combine_follows_the_checkpoint_record_unless_told():
 
     from loaders.label_maps import get_label_map
     from training.inference.segment import Segmenter
-
     from training.models_zoo import label_map_spec
 
     objects_map = get_label_map(label_map_spec("training/configs/objects_map.yaml"))
