@@ -20,7 +20,9 @@ objects become void (predictions on them count neither way). *held_out*: the obj
 given with `--hold-out` (classes the model under test never saw in training).
 
 Models: `--models objects geometric NAME=PATH.pt` (a shipped name, `geometric`, or a name bound to a
-checkpoint file). `--diagnose` adds, per model, where it loses: `foreground_iou` (object points of the
+checkpoint file; `+none` / `+geometric` after it: without or with the geometric baseline's combination,
+as `tabletop segment --combine`, e.g. `net=objects+none` for the shipped model's net alone; `--cluster
+KEY=VALUE` sets clustering fields of every learned model). `--diagnose` adds, per model, where it loses: `foreground_iou` (object points of the
 prediction vs the ground truth's object pixels, points of nothing-hit pixels ignored), `recall50` (share of
 ground-truth objects of >= 100 points that some proposal BEFORE NMS covers at IoU >= 0.5; for `geometric`
 its final instances), `final_recall50` (the same for the final instances), `oracle_ap50` (AP50 of the final
@@ -216,6 +218,9 @@ def load_models(specs: list[str], method: str | None = None, combine: str = "mod
         seg = Segmenter.from_checkpoint(resolve_model(path), device="cpu")
         if own or method or cluster:
             inst = seg.instances
+            unknown = sorted(set(cluster or {}) - {f.name for f in dataclasses.fields(inst.clustering)})
+            if unknown:
+                raise SystemExit(f"--cluster {', '.join(unknown)}: not a ClusterConfig field")
             fields = {k: type(getattr(inst.clustering, k))(v) for k, v in (cluster or {}).items()}
             fields.update({"method": own or method} if own or method else {})
             seg = dataclasses.replace(seg, instances=dataclasses.replace(
