@@ -101,8 +101,9 @@ def _splits(inter: np.ndarray, size_l: np.ndarray, size_g: np.ndarray, paired_l:
 def _voxel_sizes(labels: np.ndarray, k: int, cell: np.ndarray) -> np.ndarray:
     """(k,) occupied cells of instances 1..k of labels ((N,) int64), cell: (N,) int64 cell id of each point."""
     on = labels > 0
-    pairs = np.unique(labels[on] * (int(cell.max(initial=0)) + 1) + cell[on])
-    return np.bincount(pairs // (int(cell.max(initial=0)) + 1), minlength=k + 1)[1:]
+    cells = int(cell.max(initial=0)) + 1
+    pairs = np.unique(labels[on] * cells + cell[on])
+    return np.bincount(pairs // cells, minlength=k + 1)[1:]
 
 
 def _agreed_pairs(iou: np.ndarray, agree: float) -> list[tuple[int, int]]:
