@@ -223,7 +223,17 @@ def test_segment_and_evaluate_follow_the_progress_policy(trained, tmp_path, caps
     assert (tmp_path / "r2" / "evaluation.json").read_bytes() == (tmp_path / "r1" / "evaluation.json").read_bytes()
 
 
-def test_a_checkpoints_inference_record_sets_clustering_and_combination(trained, tmp_path, capsys):
+@pytest.fixture(scope="module")
+def trained_objects(trained):
+    """A smoke-size class-agnostic model (the `objects` label map) on the same scenes, 3 epochs."""
+    cfg = load_train_config(SMOKE, [f"data.train=[{trained['scenes']}]", f"data.val=[{trained['scenes']}]",
+                                    "data.label_map=training/configs/objects_map.yaml", "train.threads=1",
+                                    "train.epochs=3"])
+    train(cfg, trained["tmp"] / "run_objects")
+    return trained["tmp"] / "run_objects" / "checkpoints" / "last.pt"
+
+
+def test_a_checkpoints_inference_record_sets_clustering_and_combination(trained, trained_objects, tmp_path, capsys):
     """`provenance.inference` (written by slim_checkpoint): its clustering settings replace the scaled
     defaults, its `combine` wraps the model with the geometric baseline unless `--combine` says otherwise,
     the command line's --method still wins, and an unknown key is one line naming the file and the key."""
@@ -231,8 +241,8 @@ def test_a_checkpoints_inference_record_sets_clustering_and_combination(trained,
     from training.inference.segment import Segmenter
     from training.models_zoo import slim_checkpoint
 
-    plain = Segmenter.from_checkpoint(trained["ckpt"], device="cpu")
-    rec = slim_checkpoint(trained["ckpt"], tmp_path / "rec.pt",
+    plain = Segmenter.from_checkpoint(trained_objects, device="cpu")
+    rec = slim_checkpoint(trained_objects, tmp_path / "rec.pt",
                           {"inference": {"clustering": {"boundary_scale": 3.5}, "combine": "geometric"}})
     seg = Segmenter.from_checkpoint(rec, device="cpu")
     assert seg.instances.clustering.boundary_scale == 3.5 != plain.instances.clustering.boundary_scale
@@ -247,9 +257,14 @@ def test_a_checkpoints_inference_record_sets_clustering_and_combination(trained,
     assert runs["model"]["combine"] == "geometric" and runs["none"]["combine"] == "none"
     assert runs["model"]["clustering"]["boundary_scale"] == 3.5 and runs["model"]["method"] == "boundary"
     assert runs["dual"]["method"] == "dual" and runs["dual"]["clustering"]["boundary_scale"] == 3.5
+    named = slim_checkpoint(trained["ckpt"], tmp_path / "named.pt", {"inference": {"combine": "geometric"}})
+    capsys.readouterr()
+    assert tabletop(["segment", "--model", str(named), str(trained["scenes"]), "--out", str(tmp_path / "n")]) == 2
+    assert "class-agnostic models" in capsys.readouterr().err  # a 52-class model is not relabelled "object"
+    assert not (tmp_path / "n").exists()
     bad = slim_checkpoint(trained["ckpt"], tmp_path / "bad.pt", {"inference": {"clusters": {}}})
     capsys.readouterr()
     assert tabletop(["segment", "--model", str(bad), str(trained["scenes"]), "--out", str(tmp_path / "b")]) == 2
     err = capsys.readouterr().err.strip()
     assert str(bad) in err and "clusters" in err and len(err.splitlines()) == 1, err
-    assert not (tmp_path / "b" / "segment.json").exists()
+    assert not (tmp_path / "b").exists()

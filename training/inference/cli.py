@@ -172,10 +172,10 @@ def run_segment(args: argparse.Namespace) -> int:
     items += [("frame", f.name, f) for f in frames]
     named, renamed = output_names([(name, Path(f.color) if kind == "frame" else f) for kind, name, f in items])
     items = [(kind, name, f) for (kind, _, f), (name, _) in zip(items, named, strict=True)]
+    seg, cfg, combine = _segmenter(args)  # a refused model leaves no output folder behind
     out = ensure_writable_dir(args.out)
     for source, name in renamed.items():
         print(f"segment: {show(source)}: its name cannot be a file name; written as {name}.npz", file=sys.stderr)
-    seg, cfg, combine = _segmenter(args)
     level = None if args.no_level else LevelSettings(plane_height=args.plane_height)
     with contextlib.ExitStack() as stack:
         rec = None
