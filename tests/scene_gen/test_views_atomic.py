@@ -52,7 +52,10 @@ def test_killed_while_writing_views_then_rerun_is_byte_identical(tmp_path):
     deadline = time.monotonic() + 300
     caught = []
     while time.monotonic() < deadline and proc.poll() is None:
-        caught = [p for p in (out / "views").rglob("*.tmp-*") if p.is_dir()] if (out / "views").exists() else []
+        try:
+            caught = [p for p in (out / "views").rglob("*.tmp-*") if p.is_dir()] if (out / "views").exists() else []
+        except FileNotFoundError:  # a folder was renamed into place while the scan walked it: look again
+            caught = []
         if caught and len(list(out.glob("sidecar/TO-vanilla/*/scene.json"))) >= 1:
             break
         time.sleep(0.005)
