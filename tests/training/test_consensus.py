@@ -138,8 +138,14 @@ def test_keep_share_drops_a_candidate_whose_points_were_taken(cloud):
     strict = combine_instances(xyz, learned, geometric, ConsensusSettings(keep_share=1.0))
     loose = combine_instances(xyz, learned, geometric, ConsensusSettings(keep_share=0.0))
     assert loose.instance.max() > strict.instance.max()
-    # with keep_share 0 a candidate keeps whatever points are left; each point still has one instance
-    assert np.all(np.isin(np.unique(loose.instance), np.arange(loose.instance.max() + 1)))
+    # with keep_share 0 the lower half of D (its points mostly taken by D's agreed instance) keeps what is left:
+    # an instance inside the net's lower-half mask, of at least min_points points; ids stay 1..K in score order
+    lower = learned.instance == 4
+    kept = [k for k in range(1, loose.instance.max() + 1) if np.all(lower[loose.instance == k])]
+    assert len(kept) == 1 and not any(np.all(lower[strict.instance == k]) for k in range(1, strict.instance.max() + 1))
+    assert np.sum(loose.instance == kept[0]) >= ConsensusSettings().min_points
+    assert np.array_equal(np.unique(loose.instance), np.arange(loose.instance.max() + 1))
+    assert np.all(np.diff(loose.scores) <= 0)
 
 
 def test_pair_iou_agrees_with_a_direct_computation():
