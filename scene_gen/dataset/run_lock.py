@@ -1,8 +1,10 @@
 """One run per output folder: a lock file that names its holder.
 
-`generate` holds `<out>/.tabletop-run.lock` for the whole run. The file is created with O_EXCL (so of
-two runs starting together exactly one gets it) and holds JSON {"pid", "host", "started"} of the
-holder. A second run into the same folder is refused with one line naming the holder. A lock whose
+`generate` holds `<out>/.tabletop-run.lock` for the whole run. The file holds JSON {"pid", "host",
+"started"} of the holder and appears with its content already in it: the holder writes a private
+temporary file and hard-links it to the lock name, which is atomic and fails if the name exists (so
+of two runs starting together exactly one gets it, and the other always reads who). On a file system
+without hard links the lock is created with O_EXCL and then written. A second run into the same folder is refused with one line naming the holder. A lock whose
 holder is gone (same host, pid no longer alive) is stale and is taken over; a lock held on another
 host cannot be checked from here and is refused with its host named (remove the file by hand if that
 run is really gone). The lock is removed when the run ends, however it ends (short of SIGKILL, which
@@ -12,6 +14,7 @@ leaves a stale lock that the next run takes over).
 from __future__ import annotations
 
 import contextlib
+import errno
 import json
 import os
 import socket
@@ -63,13 +66,44 @@ def _is_stale(holder: LockHolder | None, path: Path) -> bool:
     return holder.host == socket.gethostname() and not pid_alive(holder.pid)
 
 
+def _create_with_content(path: Path, text: str) -> None:
+    """Make `path` hold `text`, atomically and exclusively; FileExistsError if it exists."""
+    tmp = path.with_name(f"{path.name}.{os.getpid()}.{time.monotonic_ns()}.tmp")
+    try:
+        with open(tmp, "x") as f:
+            f.write(text)
+            f.flush()
+            os.fsync(f.fileno())
+        try:
+            os.link(tmp, path)  # atomic and exclusive: the lock never exists without its holder in it
+            return
+        except FileExistsError:
+            raise
+        except OSError as exc:  # no hard links on this file system: exclusive create, then write
+            if exc.errno not in (errno.EPERM, errno.ENOTSUP, errno.EOPNOTSUPP, errno.EMLINK, errno.EXDEV):
+                raise
+        fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o644)
+        try:
+            with os.fdopen(fd, "w") as f:
+                f.write(text)
+                f.flush()
+                os.fsync(f.fileno())
+        except OSError:
+            with contextlib.suppress(OSError):
+                os.unlink(path)
+            raise
+    finally:
+        with contextlib.suppress(OSError):
+            os.unlink(tmp)
+
+
 def acquire(root: str | os.PathLike[str]) -> Path:
     """Create the lock file of `root` for this process; OutputError naming the holder if another run has it."""
     path = lock_path(root)
     me = {"pid": os.getpid(), "host": socket.gethostname(), "started": round(time.time(), 3)}
     for _ in range(5):
         try:
-            fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o644)
+            _create_with_content(path, json.dumps(me, sort_keys=True) + "\n")
         except FileExistsError:
             holder = read_holder(path)
             if holder is not None and holder.pid == os.getpid() and holder.host == me["host"]:
@@ -83,15 +117,6 @@ def acquire(root: str | os.PathLike[str]) -> Path:
             continue
         except OSError as exc:
             raise OutputError(f"cannot create the run lock {path}: {exc.strerror or exc}") from exc
-        try:
-            with os.fdopen(fd, "w") as f:
-                f.write(json.dumps(me, sort_keys=True) + "\n")
-                f.flush()
-                os.fsync(f.fileno())
-        except OSError as exc:
-            with contextlib.suppress(OSError):
-                os.unlink(path)
-            raise OutputError(f"cannot write the run lock {path}: {exc.strerror or exc}") from exc
         return path
     raise OutputError(f"cannot take the run lock {path}: other runs keep creating it")
 

@@ -80,6 +80,43 @@ def test_a_lock_from_another_host_is_refused_and_a_dead_pid_here_is_taken_over(t
     assert not path.exists()
 
 
+def test_the_lock_never_exists_without_its_holder_in_it(tmp_path):
+    """Another process takes and releases the lock 300 times while this one keeps reading it: every time
+    the file exists it names its holder (a lock created empty and written after made a starting run's
+    rival report "a run that is starting" instead of the holder, once in CI)."""
+    code = ("import sys; from scene_gen.dataset.run_lock import acquire, release\n"
+            "for _ in range(300): release(acquire(sys.argv[1]))\nprint('done', flush=True)")
+    proc = subprocess.Popen([sys.executable, "-c", code, str(tmp_path)], stdout=subprocess.PIPE, text=True)
+    path = run_lock.lock_path(tmp_path)
+    seen = empty = 0
+    while proc.poll() is None:
+        try:
+            text = path.read_text()
+        except FileNotFoundError:
+            continue
+        seen += 1
+        try:
+            json.loads(text)
+        except ValueError:
+            empty += 1
+    assert proc.returncode == 0 and proc.stdout.read().strip() == "done"
+    assert empty == 0, f"{empty} of {seen} reads found the lock without its holder"
+    assert not list(tmp_path.iterdir()), "no temporary file of the lock may stay behind"
+
+
+def test_without_hard_links_the_lock_is_still_exclusive_and_named(tmp_path, monkeypatch):
+    def no_link(src, dst):
+        raise OSError(errno.EPERM, "Operation not permitted")
+
+    monkeypatch.setattr(run_lock.os, "link", no_link)
+    path = run_lock.acquire(tmp_path)
+    assert run_lock.read_holder(path).pid == os.getpid()
+    with pytest.raises(OutputError, match="already locked by this process"):
+        run_lock.acquire(tmp_path)
+    run_lock.release(path)
+    assert not list(tmp_path.iterdir())
+
+
 @pytest.fixture(scope="module")
 def solo(tmp_path_factory) -> Path:
     root = tmp_path_factory.mktemp("solo") / "ds"
