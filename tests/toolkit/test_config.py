@@ -67,6 +67,19 @@ def test_dotted_overrides_parse_yaml_values():
         merge_overrides({"count": 1}, ["count.x=1"])
 
 
+def test_exponent_floats_without_a_dot_are_floats_in_files_and_overrides(tmp_path):
+    """`1e-4` is a float as in YAML 1.2 (PyYAML's YAML 1.1 reads it as a string, so `optim.lr=1e-4`
+    was refused as "expected float"); ints, words and dotted floats read as before."""
+    merged = merge_overrides({}, ["inner.size=1e-1", "count=12", "inner.name=1e4x"])
+    assert merged == {"inner": {"size": 0.1, "name": "1e4x"}, "count": 12} and isinstance(merged["count"], int)
+    path = tmp_path / "c.yaml"
+    path.write_text("inner:\n  size: 15E-1\n  span: [1e-2, .5]\n")
+    cfg = load_config(Outer, path=path)
+    assert cfg.inner == Inner(size=1.5, span=(0.01, 0.5)) and isinstance(cfg.inner.size, float)
+    with pytest.raises(ConfigError, match=r"inner\.name = 2000\.0 is invalid: expected str"):
+        load_config(Outer, path=path, overrides=["inner.name=2e3"])  # a number, as `inner.name=12` is
+
+
 def test_yaml_file_then_overrides(tmp_path):
     path = tmp_path / "c.yaml"
     path.write_text("inner:\n  size: 0.5\ncount: 2\n")
