@@ -186,6 +186,10 @@ class RunConfig:
     # torch CPU threads per process (0: torch's default)
     threads: int = field(default=0, metadata=non_negative())
     out_dir: str = "runs/train"
+    # start from the weights of this checkpoint (a path or a shipped model's name, e.g. objects) with a fresh
+    # optimiser, schedule and epoch count: fine-tuning. Its model settings and class count must be this run's.
+    # Ignored by --resume, which continues this run's own last.pt.
+    init_from: str = ""
 
 
 @dataclass(frozen=True)

@@ -280,6 +280,24 @@ def mix_report(train_set, drawn: torch.Tensor) -> str:
                      for k, (src, n, t) in enumerate(zip(train_set.sources, drawn.tolist(), target, strict=True)))
 
 
+def init_weights(spec: str, cfg: TrainConfig) -> tuple[Path, dict[str, torch.Tensor]]:
+    """(path, model state dict) of checkpoint `spec` (a path or a shipped model's name) to start `cfg` from.
+
+    ConfigError naming the file when its model settings (the class count included) differ from `cfg`'s.
+    """
+    from training.models_zoo import resolve_model
+
+    path = resolve_model(spec)
+    source = load_checkpoint(path, map_location="cpu")
+    theirs, ours = source["config"]["model"], config_to_dict(cfg.model)
+    differ = sorted(k for k in set(theirs) | set(ours) if theirs.get(k) != ours.get(k))
+    if differ:
+        detail = "; ".join(f"{k}: {theirs.get(k)!r} there, {ours.get(k)!r} here" for k in differ)
+        raise ConfigError(f"train.init_from: {path} was trained with other model settings ({detail}); "
+                          f"fine-tuning needs the same model and label count")
+    return path, source["model"]
+
+
 def train(cfg: TrainConfig, out_dir: str | os.PathLike[str] | None = None, resume: bool = False, *,
           train_dataset: Dataset | None = None, val_dataset: Dataset | None = None,
           num_classes: int | None = None, progress: str = "auto", quiet: bool = False,
@@ -318,6 +336,7 @@ def train(cfg: TrainConfig, out_dir: str | os.PathLike[str] | None = None, resum
             raise ConfigError(f"train: the model settings differ from those of {last}; resume needs the same model")
     elif (ckpt_dir / "last.pt").is_file():
         raise OutputError(f"train: {out} already holds a run (checkpoints/last.pt); pass --resume or another --out")
+    init = init_weights(rc.init_from, cfg) if state is None and rc.init_from else None  # refused before any output
     if info.is_main:
         ensure_writable_dir(out)
         write_text_atomic(out / "config.yaml", yaml.safe_dump(config_to_dict(cfg), sort_keys=False))
@@ -348,6 +367,10 @@ def train(cfg: TrainConfig, out_dir: str | os.PathLike[str] | None = None, resum
                 sort_keys=False))
 
     start_epoch, step, best = 1, 0, float("nan")
+    if init is not None:
+        model.load_state_dict(init[1])
+        if not quiet:
+            _log(info, f"train: starting from the weights of {init[0]}")
     if state is not None:
         model.load_state_dict(state["model"])
         optimizer.load_state_dict(state["optimizer"])

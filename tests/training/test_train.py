@@ -115,6 +115,32 @@ def test_a_finished_run_is_not_overwritten_and_resume_needs_a_checkpoint(runs, t
         train(_cfg(runs["scenes"], "train.epochs=7", "model.mnfs=false"), runs["second"].out_dir, resume=True)
 
 
+def test_init_from_starts_from_a_checkpoints_weights_with_a_fresh_schedule(runs, tmp_path):
+    """train.init_from (fine-tuning): the run starts from the source's weights (with a learning rate too
+    small to move them, its parameters end where the source's are, while a run without it ends at a fresh
+    init), counts its own epochs from 1, and a source with other model settings is refused before any
+    output is written."""
+    source = runs["first"].out_dir / "checkpoints" / "last.pt"
+    tiny = ("train.epochs=1", "optim.lr=1e-30", "optim.weight_decay=0")
+    tuned = train(_cfg(runs["scenes"], *tiny, f"train.init_from={source}"), tmp_path / "tuned")
+    fresh = train(_cfg(runs["scenes"], *tiny), tmp_path / "fresh")
+    assert tuned.epochs == [1]
+    src_params = dict(load_model(source)[0].named_parameters())
+    for name, value in load_model(tmp_path / "tuned" / "checkpoints" / "last.pt")[0].named_parameters():
+        assert torch.allclose(value, src_params[name], rtol=0, atol=1e-20), name
+    moved = [n for n, v in load_model(tmp_path / "fresh" / "checkpoints" / "last.pt")[0].named_parameters()
+             if not torch.allclose(v, src_params[n], rtol=0, atol=1e-20)]
+    assert len(moved) > len(src_params) // 2
+    assert tuned.step_losses[0] < fresh.step_losses[0]  # trained weights fit the same first batch better
+    with pytest.raises(ConfigError, match=r"init_from: .*last\.pt.*mnfs: True there, False here"):
+        train(_cfg(runs["scenes"], "train.epochs=1", "model.mnfs=false", f"train.init_from={source}"),
+              tmp_path / "refused")
+    assert not (tmp_path / "refused").exists()
+    with pytest.raises(ConfigError, match="no such checkpoint file and no shipped model"):
+        train(_cfg(runs["scenes"], "train.epochs=1", "train.init_from=nope"), tmp_path / "refused")
+    assert not (tmp_path / "refused").exists()
+
+
 def test_data_sources_layout_split_list_folder_and_pointcept(tmp_path):
     root = tmp_path / "ds"
     train_files = write_scenes(root / "TO-vanilla" / "train", [0, 1, 2])
