@@ -155,8 +155,10 @@ def build_datasets(cfg: DataConfig, seed: int) -> tuple[Dataset, Dataset | None,
     """(train set, val set or None, number of classes, class names) from the data config."""
     if not cfg.train:
         raise ConfigError("config: data.train names no source (a dataset root, split list or scene folder)")
+    from training.models_zoo import label_map_spec  # a shipped config's relative remap path, from any folder
+
     transform = _train_transform(cfg)
-    maps = cfg.train_label_maps or (cfg.label_map,) * len(cfg.train)
+    maps = [label_map_spec(m) for m in cfg.train_label_maps or (cfg.label_map,) * len(cfg.train)]
     sets = [ToSceneTorchDataset(source_files(s, cfg.variant, cfg.train_split), label_map=m, transform=transform,
                                 seed=seed, loop=cfg.loop) for s, m in zip(cfg.train, maps, strict=True)]
     sizes = {ds.label_map.num_classes for ds in sets}
@@ -176,7 +178,7 @@ def build_datasets(cfg: DataConfig, seed: int) -> tuple[Dataset, Dataset | None,
         files = [f for s in cfg.val for f in source_files(s, cfg.variant, cfg.val_split)]
         if cfg.val_max_scenes:
             files = files[: cfg.val_max_scenes]
-        val_set = ToSceneTorchDataset(files, label_map=get_label_map(cfg.label_map), transform=eval_transforms(cfg.voxel_size),
+        val_set = ToSceneTorchDataset(files, label_map=get_label_map(label_map_spec(cfg.label_map)), transform=eval_transforms(cfg.voxel_size),
                                       seed=seed)
         if val_set.label_map.num_classes != lm.num_classes:
             raise ConfigError(f"config: data.label_map has {val_set.label_map.num_classes} classes but the train "

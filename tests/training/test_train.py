@@ -268,6 +268,18 @@ def test_shipped_configs_load_and_build_their_model(name):
     assert cfg.model.mnfs  # every shipped recipe is the paper's method
 
 
+def test_a_shipped_configs_label_map_loads_from_any_working_folder(tmp_path, monkeypatch):
+    """cpu_frames.yaml names its remap as training/configs/objects_map.yaml (repository-relative): a run
+    started outside the repository still finds it (it failed with 'cannot read label remap')."""
+    scenes = write_scenes(tmp_path / "scenes", [0, 1])[0].parent
+    monkeypatch.chdir(tmp_path)
+    cfg = load_train_config(ROOT / "training" / "configs" / "cpu_frames.yaml",
+                            [f"data.train=[{scenes}]", f"data.val=[{scenes}]"])
+    assert not Path(cfg.data.label_map).exists()
+    train_set, val_set, n, names = build_datasets(cfg.data, 0)
+    assert n == 2 and len(train_set) == 2 and val_set is not None and len(names) == 2
+
+
 def test_a_mixed_run_reports_the_mix_it_drew_each_epoch(small_dataset, tmp_path):
     """Generated scenes (the real pipeline's) mixed with TO-Scene-format files written apart from it."""
     generated = small_dataset / "TO-vanilla" / "train"
