@@ -16,7 +16,7 @@ import pytest
 import torch
 from conftest import box_points
 
-from toolkit.errors import ConfigError
+from toolkit.errors import ConfigError, ContractError
 from training.baselines.geometric import OBJECT_ID, segment_geometric
 from training.inference.consensus import (
     ConsensusSegmenter,
@@ -187,3 +187,72 @@ def test_with_combine_follows_the_checkpoint_record_unless_told():
     assert with_combine(named) is named
     with pytest.raises(ConfigError, match="class-agnostic models .* has 52 object classes"):
         with_combine(named, "geometric")
+
+
+def _pot_cloud():
+    """Table top (TABLE) with a 'pot' seen from above: two walls 10 cm apart joined only by bottom rows
+    4-12 mm above the table (which the baseline cuts with the table), and a box 20 cm away whose bottom rows
+    also lie in that band. Returns (xyz, part): part 1, 2 the walls, 3 the pot's bottom rows, 4 the box,
+    5 the box's bottom rows, 0 the table."""
+    rng = np.random.default_rng(3)
+    table = np.c_[rng.uniform(-0.5, 0.5, (20000, 2)), TABLE + rng.normal(0, 0.001, 20000)]
+
+    def slab(n, x0, x1, y0, y1, z0, z1):
+        return np.c_[rng.uniform(x0, x1, n), rng.uniform(y0, y1, n), TABLE + rng.uniform(z0, z1, n)]
+
+    left = slab(1500, -0.06, -0.05, -0.05, 0.05, 0.014, 0.08)
+    right = slab(1500, 0.05, 0.06, -0.05, 0.05, 0.014, 0.08)
+    bottom = slab(1500, -0.06, 0.06, -0.05, 0.05, 0.005, 0.011)
+    box = slab(1500, 0.25, 0.30, -0.03, 0.03, 0.014, 0.06)
+    box_bottom = slab(400, 0.25, 0.30, -0.03, 0.03, 0.005, 0.011)
+    parts = [table, left, right, bottom, box, box_bottom]
+    xyz = np.concatenate(parts).astype(np.float32)
+    part = np.concatenate([np.full(len(p), i) for i, p in enumerate(parts)]).astype(np.int64)
+    return xyz, part
+
+
+def test_learned_object_points_in_the_support_band_bridge_the_walls_of_one_pot():
+    """The baseline sees the pot's walls as two objects (their joining bottom rows are cut with the table);
+    the learned model's object points there join them (bridge_instances), nothing else does: not the same
+    rows when the net calls them background, and not the box, whose own bottom rows are 19 cm away."""
+    from training.baselines.geometric import bridge_instances
+
+    xyz, part = _pot_cloud()
+    geo = segment_geometric(xyz)
+    walls = [set(np.unique(geo.instance[part == p])) for p in (1, 2, 4)]
+    assert all(len(w) == 1 and 0 not in w for w in walls) and len(set.union(*walls)) == 3
+    # the bottom rows are cut with the table (but where they share a 5 mm voxel with a wall)
+    assert set(np.unique(geo.instance[(part == 3) & (np.abs(xyz[:, 0]) < 0.045)])) == {0}
+
+    net_sees = np.isin(part, [1, 2, 3, 4, 5])
+    bridged = bridge_instances(xyz, geo, net_sees)
+    assert len(bridged.scores) == 2
+    pot = np.unique(bridged.instance[np.isin(part, [1, 2])])
+    assert len(pot) == 1 and pot[0] == 1  # one instance, the larger, numbered first
+    assert set(np.unique(bridged.instance[part == 4])) == {2}
+    assert np.array_equal(bridged.instance > 0, geo.instance > 0)  # masks unchanged, band points not added
+    assert bridged.scores[0] > bridged.scores[1]
+    # the net calls the bottom rows background: nothing joins, the same output comes back
+    assert bridge_instances(xyz, geo, np.isin(part, [1, 2, 4, 5])) is geo
+    # half the bottom rows (a 5 cm gap in the middle): still apart
+    half = net_sees & ~((part == 3) & (np.abs(xyz[:, 0]) < 0.025))
+    assert len(bridge_instances(xyz, geo, half).scores) == 3
+    with pytest.raises(ContractError, match="same N points"):
+        bridge_instances(xyz, geo, net_sees[:-1])
+
+
+def test_the_combination_bridges_a_pot_the_net_sees_whole():
+    """A net that sees the pot as one object and the baseline's two walls: with bridges (the default) the
+    combination returns the pot as one agreed instance holding both walls and its bottom rows; without
+    (bridge_floor 0) the walls stay apart."""
+    xyz, part = _pot_cloud()
+    inst = np.where(np.isin(part, [1, 2, 3]), 1, np.where(np.isin(part, [4, 5]), 2, 0))
+    learned = SceneOutput(semantic=np.where(inst > 0, OBJECT_ID, 1), instance=inst, scores=np.full(2, 0.9, np.float32),
+                          classes=np.full(2, OBJECT_ID), num_voxels=len(xyz))
+    geo = segment_geometric(xyz)
+    out = combine_instances(xyz, learned, geo)
+    pot = np.isin(part, [1, 2, 3])
+    ids = np.unique(out.instance[pot])
+    assert len(ids) == 1 and ids[0] > 0 and np.all(out.instance[pot] == ids[0]) and out.scores[ids[0] - 1] > 2 / 3
+    apart = combine_instances(xyz, learned, geo, ConsensusSettings(bridge_floor=0.0))
+    assert len(np.unique(apart.instance[np.isin(part, [1, 2])])) == 2

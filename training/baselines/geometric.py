@@ -24,6 +24,7 @@ background 1 as the `objects` model writes them).
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
@@ -135,19 +136,83 @@ def _components(pts: np.ndarray, radius: float) -> np.ndarray:
     return connected_components(graph, directed=False)[1]
 
 
-def object_region(xyz: np.ndarray, settings: GeometricSettings = GeometricSettings()) -> np.ndarray | None:
-    """(M,) bool: the points of a levelled (M, 3) cloud (metres, z up; voxel-sampled for speed) that may
-    belong to objects on the support (steps 2-4 of the module docstring: inside the support's footprint,
-    between `plane_distance` and `max_object_height` above it); None when no support plane is found."""
-    s = settings
+def _support_frame(xyz: np.ndarray, s: GeometricSettings) -> tuple[np.ndarray, np.ndarray] | None:
+    """((M,) height above the support, (M,) bool inside its grown footprint) of levelled (M, 3) points
+    (steps 2-3 of the module docstring); None when no support plane is found."""
     h = support_plane(xyz[:, 2], s)
     if h is None:
         return None
     on_plane = np.flatnonzero(np.abs(xyz[:, 2] - h) < s.plane_distance)
     table = on_plane[_largest_patch(xyz[on_plane, :2], s.support_radius)]  # not walls crossing its height
-    inside = _inside_hull(xyz[:, :2], xyz[table, :2], s.footprint_margin)
-    rel = xyz[:, 2] - h
+    return xyz[:, 2] - h, _inside_hull(xyz[:, :2], xyz[table, :2], s.footprint_margin)
+
+
+def object_region(xyz: np.ndarray, settings: GeometricSettings = GeometricSettings()) -> np.ndarray | None:
+    """(M,) bool: the points of a levelled (M, 3) cloud (metres, z up; voxel-sampled for speed) that may
+    belong to objects on the support (steps 2-4 of the module docstring: inside the support's footprint,
+    between `plane_distance` and `max_object_height` above it); None when no support plane is found."""
+    s = settings
+    frame = _support_frame(xyz, s)
+    if frame is None:
+        return None
+    rel, inside = frame
     return inside & (rel > s.plane_distance) & (rel < s.max_object_height)
+
+
+def _size_scores(sizes: np.ndarray) -> np.ndarray:
+    return np.asarray([n / (n + 100.0) for n in sizes], np.float32)
+
+
+def bridge_instances(coord: np.ndarray, geometric, through: np.ndarray,
+                     settings: GeometricSettings = GeometricSettings(), floor: float = 0.004):
+    """`geometric` (segment_geometric's SceneOutput of the levelled (N, 3) cloud `coord`, metres) with the
+    instances joined that points of `through` ((N,) bool, e.g. a learned model's object points) connect
+    through the support band: inside the footprint, between `floor` and `plane_distance` above the support,
+    the rows segment_geometric cuts away with the table. Seen from above, the walls of a bowl, a pot or a
+    dish are often joined only by their bottom rows; separate objects are as far apart there as above.
+    Connectivity as segment_geometric's (`cluster_radius` on its `voxel` sample); instance masks are
+    unchanged (band points are not added), ids renumbered by decreasing size with its size scores.
+    Returns `geometric` itself when nothing joins."""
+    s = settings
+    xyz = np.asarray(coord, np.float64)
+    gi = np.asarray(geometric.instance, np.int64)
+    through = np.asarray(through, bool)
+    if through.shape != gi.shape or xyz.shape != (len(gi), 3):
+        raise ContractError(f"bridge_instances: coord {xyz.shape}, instance {gi.shape} and through "
+                            f"{through.shape} must describe the same N points")
+    k = int(gi.max(initial=0))
+    if k < 2:
+        return geometric
+    first, inverse = _voxel_first(xyz, s.voxel)
+    vox = xyz[first]
+    frame = _support_frame(vox, s)
+    if frame is None:
+        return geometric
+    rel, inside = frame
+    # a voxel's instance: that of its first point (as segment_geometric labels whole voxels)
+    vi = gi[first]
+    carrier = np.zeros(len(vox), bool)
+    np.logical_or.at(carrier, inverse, through)
+    band = inside & (rel > floor) & (rel <= s.plane_distance) & (vi == 0) & carrier
+    sel = np.flatnonzero((vi > 0) | band)
+    comp = _components(vox[sel], s.cluster_radius)
+    group = np.full(k + 1, -1, np.int64)
+    for c, i in zip(comp, vi[sel], strict=True):
+        if i > 0 and group[i] < 0:
+            group[i] = c
+    if len(np.unique(group[1:])) == k:
+        return geometric
+    sizes = np.bincount(vi, minlength=k + 1)[1:]  # voxels per instance
+    merged: dict[int, list[int]] = {}
+    for i in range(1, k + 1):
+        merged.setdefault(int(group[i]), []).append(i)
+    totals = {g: int(sum(sizes[i - 1] for i in members)) for g, members in merged.items()}
+    order = sorted(merged, key=lambda g: (-totals[g], min(merged[g])))
+    new_id = np.zeros(k + 1, np.int64)
+    for n, g in enumerate(order, start=1):
+        new_id[merged[g]] = n
+    return dataclasses.replace(geometric, instance=new_id[gi], scores=_size_scores([totals[g] for g in order]),
+                               classes=np.full(len(order), OBJECT_ID, np.int64))
 
 
 def segment_geometric(coord: np.ndarray, settings: GeometricSettings = GeometricSettings()):
@@ -171,7 +236,7 @@ def segment_geometric(coord: np.ndarray, settings: GeometricSettings = Geometric
             keep = [c for c in np.argsort(-sizes, kind="stable") if sizes[c] >= s.min_points]
             for k, c in enumerate(keep, start=1):
                 inst_vox[obj[comp == c]] = k
-            scores = np.array([sizes[c] / (sizes[c] + 100.0) for c in keep], np.float32)
+            scores = _size_scores(sizes[keep])
     semantic_vox = np.where(inst_vox > 0, OBJECT_ID, BACKGROUND_ID).astype(np.int64)
     return SceneOutput(
         semantic=semantic_vox[inverse],

@@ -5,6 +5,10 @@ furniture; the geometry (`training.baselines.geometric`) cuts every object at th
 and the bottoms of all of them), misses what stands outside the table's footprint and merges what touches.
 Where both produce the same segment it is almost always an object. So, in one levelled cloud:
 
+0. Bridges: geometric instances that the learned model's object points join through the support band (the
+   bottom rows the geometry cuts away with the table; `training.baselines.geometric.bridge_instances`, from
+   `bridge_floor` above the support) are one instance: the walls of a bowl or pot seen from above are often
+   joined only there. `bridge_floor` 0 turns this off.
 1. Masks: every instance of the learned SceneOutput with at least `min_points` points, and every instance of
    the geometric one.
 2. Agreement: (learned, geometric) pairs whose point IoU is at least `agree_iou`, matched one to one in
@@ -39,10 +43,11 @@ import numpy as np
 
 from toolkit.config import in_range, positive
 from toolkit.errors import ConfigError, ContractError
-from training.baselines.geometric import OBJECT_ID, GeometricSettings, segment_geometric
+from training.baselines.geometric import OBJECT_ID, GeometricSettings, bridge_instances, segment_geometric
 
 #: `combine` value of a checkpoint's inference settings (and `tabletop segment --combine`).
 GEOMETRIC = "geometric"
+_GEOMETRIC_DEFAULTS = GeometricSettings()
 
 
 @dataclass(frozen=True)
@@ -55,6 +60,8 @@ class ConsensusSettings:
     learned_alone: factor on the score of a learned mask no geometric one agrees with.
     split_inside, split_cover: a geometric mask is split by learned masks with at least split_inside of their
         points in it that together cover at least split_cover of it.
+    bridge_floor: learned object points higher than this (metres) above the support, up to the geometry's
+        `plane_distance`, join the geometric instances they connect (step 0); 0 = no bridges.
     """
 
     agree_iou: float = field(default=0.5, metadata=in_range(0.0, 1.0))
@@ -64,6 +71,7 @@ class ConsensusSettings:
     learned_alone: float = field(default=0.5, metadata=in_range(0.0, 1.0))
     split_inside: float = field(default=0.8, metadata=in_range(0.0, 1.0))
     split_cover: float = field(default=0.7, metadata=in_range(0.0, 1.0))
+    bridge_floor: float = field(default=0.004, metadata=in_range(0.0, 0.1))
 
 
 def _intersections(a: np.ndarray, ka: int, b: np.ndarray, kb: int) -> np.ndarray:
@@ -124,8 +132,10 @@ def _agreed_pairs(iou: np.ndarray, agree: float) -> list[tuple[int, int]]:
     return pairs
 
 
-def combine_instances(coord: np.ndarray, learned, geometric, settings: ConsensusSettings = ConsensusSettings()):
-    """The consensus SceneOutput (module docstring) of two SceneOutputs of the same (N, 3) cloud (metres)."""
+def combine_instances(coord: np.ndarray, learned, geometric, settings: ConsensusSettings = ConsensusSettings(),
+                      geometric_settings: GeometricSettings = _GEOMETRIC_DEFAULTS):
+    """The consensus SceneOutput (module docstring) of two SceneOutputs of the same (N, 3) cloud (metres);
+    `geometric` is segment_geometric's output with `geometric_settings`."""
     from training.inference.segment import SceneOutput
 
     s = settings
@@ -135,6 +145,10 @@ def combine_instances(coord: np.ndarray, learned, geometric, settings: Consensus
     gi = np.asarray(geometric.instance, np.int64)
     if li.shape != (n,) or gi.shape != (n,):
         raise ContractError(f"combine_instances: instance labels {li.shape} and {gi.shape} must match the {n} points")
+    if s.bridge_floor > 0:
+        through = np.asarray(learned.semantic, np.int64) == OBJECT_ID
+        geometric = bridge_instances(xyz, geometric, through, geometric_settings, s.bridge_floor)
+        gi = np.asarray(geometric.instance, np.int64)
     kl, kg = len(learned.scores), len(geometric.scores)
     small = np.flatnonzero(np.bincount(li, minlength=kl + 1)[1:] < s.min_points) + 1
     li = np.where(np.isin(li, small), 0, li)
@@ -207,7 +221,7 @@ class ConsensusSegmenter:
     def predict(self, coord: np.ndarray, color: np.ndarray):
         """Consensus instances of one levelled (N, 3) cloud (metres, z up); color (N, 3) 0-255."""
         learned = self.learned.predict(coord, color)
-        return combine_instances(coord, learned, segment_geometric(coord, self.geometric), self.settings)
+        return combine_instances(coord, learned, segment_geometric(coord, self.geometric), self.settings, self.geometric)
 
 
 #: `tabletop segment --combine` values: `model` (what the checkpoint's inference settings say; none when they say
