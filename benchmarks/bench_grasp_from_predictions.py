@@ -49,7 +49,10 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--segment-args", default="", help="extra `tabletop segment` options, e.g. '--method dual --class-agnostic'")
     a = ap.parse_args(argv)
     out = a.out.resolve()
-    clouds = sorted(a.dataset.resolve().glob("TO-*/*/id*.npz"), key=lambda p: int(p.stem.removeprefix("id")))[: a.scenes]
+    # the steps run in the repository root: paths given relative to the caller's folder are made absolute
+    dataset = a.dataset.resolve()
+    model = str(Path(a.model).resolve()) if Path(a.model).exists() else a.model
+    clouds = sorted(dataset.glob("TO-*/*/id*.npz"), key=lambda p: int(p.stem.removeprefix("id")))[: a.scenes]
     inputs = out / "inputs"
     inputs.mkdir(parents=True, exist_ok=True)
     for c in clouds:
@@ -58,11 +61,11 @@ def main(argv: list[str] | None = None) -> int:
             link.symlink_to(c)
     grip = ["--gripper-opt", *a.gripper_opt] if a.gripper_opt else []
     if not (out / "pred" / "segment.json").is_file():  # a rerun (another gripper) reuses the predictions
-        tabletop("segment", "--model", a.model, str(inputs), "--out", str(out / "pred"), "--device", "cpu",
+        tabletop("segment", "--model", model, str(inputs), "--out", str(out / "pred"), "--device", "cpu",
                  *a.segment_args.split())
-    tabletop("grasp", "validate", "--dataset", str(a.dataset), "--scenes", str(a.scenes), *grip,
+    tabletop("grasp", "validate", "--dataset", str(dataset), "--scenes", str(a.scenes), *grip,
              "--out", str(out / "gt.json"))
-    tabletop("grasp", "validate", "--dataset", str(a.dataset), "--scenes", str(a.scenes), *grip,
+    tabletop("grasp", "validate", "--dataset", str(dataset), "--scenes", str(a.scenes), *grip,
              "--instances", str(out / "pred"), "--out", str(out / "pred.json"))
     gt, gt_n = success_rate(out / "gt.json")
     pr, pr_n = success_rate(out / "pred.json")
