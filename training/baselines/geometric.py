@@ -197,9 +197,8 @@ def bridge_instances(coord: np.ndarray, geometric, through: np.ndarray,
     sel = np.flatnonzero((vi > 0) | band)
     comp = _components(vox[sel], s.cluster_radius)
     group = np.full(k + 1, -1, np.int64)
-    for c, i in zip(comp, vi[sel], strict=True):
-        if i > 0 and group[i] < 0:
-            group[i] = c
+    owner = vi[sel]
+    group[owner[owner > 0]] = comp[owner > 0]  # an instance's voxels all lie in one component (it only grows)
     if len(np.unique(group[1:])) == k:
         return geometric
     sizes = np.bincount(vi, minlength=k + 1)[1:]  # voxels per instance
