@@ -4,7 +4,9 @@
 "started"} of the holder and appears with its content already in it: the holder writes a private
 temporary file and hard-links it to the lock name, which is atomic and fails if the name exists (so
 of two runs starting together exactly one gets it, and the other always reads who). On a file system
-without hard links the lock is created with O_EXCL and then written. A second run into the same folder is refused with one line naming the holder. A lock whose
+without hard links the lock is created with O_EXCL and then written.
+
+A second run into the same folder is refused with one line naming the holder. A lock whose
 holder is gone (same host, pid no longer alive) is stale and is taken over; a lock held on another
 host cannot be checked from here and is refused with its host named (remove the file by hand if that
 run is really gone). The lock is removed when the run ends, however it ends (short of SIGKILL, which
@@ -77,9 +79,7 @@ def _create_with_content(path: Path, text: str) -> None:
         try:
             os.link(tmp, path)  # atomic and exclusive: the lock never exists without its holder in it
             return
-        except FileExistsError:
-            raise
-        except OSError as exc:  # no hard links on this file system: exclusive create, then write
+        except OSError as exc:  # no hard links here: exclusive create, then write (EEXIST goes up)
             if exc.errno not in (errno.EPERM, errno.ENOTSUP, errno.EOPNOTSUPP, errno.EMLINK, errno.EXDEV):
                 raise
         fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o644)
