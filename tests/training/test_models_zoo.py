@@ -69,3 +69,27 @@ def test_a_repository_relative_remap_of_a_checkpoint_resolves_from_any_folder(tm
     spec = label_map_spec("training/configs/objects_map.yaml")
     assert Path(spec) == ROOT / "training" / "configs" / "objects_map.yaml"
     assert label_map_spec("toscene52+background") == "toscene52+background"
+
+
+def test_fine_tuning_the_shipped_objects_model_from_the_command_line(tmp_path, monkeypatch):
+    """The way a user fine-tunes `objects` on their own scenes: `tabletop train --config cpu_frames.yaml
+    train.init_from=objects` (run outside the repository) starts from the shipped weights -- the first step's
+    loss is that of the shipped net, lower than a fresh net's on the same batch -- and `tabletop segment`
+    reads the result."""
+    scenes = write_scenes(tmp_path / "scenes", [0, 1], points=20_000)[0].parent
+    monkeypatch.chdir(tmp_path)
+    common = ["train", "--config", str(ROOT / "training" / "configs" / "cpu_frames.yaml"), f"data.train=[{scenes}]",
+              "train.epochs=1", "train.max_steps_per_epoch=1", "data.epoch_length=2", "train.threads=1",
+              "data.augment=false", "optim.lr=1e-30"]
+    assert tabletop([*common, "train.init_from=objects", "--out", str(tmp_path / "tuned"), "--quiet"]) == 0
+    assert tabletop([*common, "--out", str(tmp_path / "fresh"), "--quiet"]) == 0
+    from training.metrics_log import read_metrics
+
+    tuned = read_metrics(tmp_path / "tuned" / "metrics.csv")[0]["train_loss"]
+    fresh = read_metrics(tmp_path / "fresh" / "metrics.csv")[0]["train_loss"]
+    assert tuned < fresh
+    state = load_checkpoint(tmp_path / "tuned" / "checkpoints" / "last.pt")
+    assert state["config"]["train"]["init_from"] == "objects"
+    assert tabletop(["segment", "--model", str(tmp_path / "tuned" / "checkpoints" / "last.pt"), str(scenes / "id0.npz"),
+                     "--out", str(tmp_path / "pred"), "--device", "cpu", "--quiet"]) == 0
+    assert (tmp_path / "pred" / "id0.npz").is_file()
