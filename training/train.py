@@ -291,13 +291,18 @@ def init_weights(spec: str, cfg: TrainConfig) -> tuple[Path, dict[str, torch.Ten
 
     path = resolve_model(spec)
     source = load_checkpoint(path, map_location="cpu")
-    theirs, ours = source["config"]["model"], config_to_dict(cfg.model)
-    differ = sorted(k for k in set(theirs) | set(ours) if theirs.get(k) != ours.get(k))
-    if differ:
-        detail = "; ".join(f"{k}: {theirs.get(k)!r} there, {ours.get(k)!r} here" for k in differ)
+    detail = model_differences(source, cfg)
+    if detail:
         raise ConfigError(f"train.init_from: {path} was trained with other model settings ({detail}); "
                           f"fine-tuning needs the same model and label count")
     return path, source["model"]
+
+
+def model_differences(state: dict, cfg: TrainConfig) -> str:
+    """'key: saved there, cfg here; ...' for each model setting a checkpoint `state` and `cfg` differ in ('' if none)."""
+    theirs, ours = state["config"]["model"], config_to_dict(cfg.model)
+    return "; ".join(f"{k}: {theirs.get(k)!r} there, {ours.get(k)!r} here"
+                     for k in sorted(set(theirs) | set(ours)) if theirs.get(k) != ours.get(k))
 
 
 def train(cfg: TrainConfig, out_dir: str | os.PathLike[str] | None = None, resume: bool = False, *,
@@ -334,8 +339,9 @@ def train(cfg: TrainConfig, out_dir: str | os.PathLike[str] | None = None, resum
         if not last.is_file():
             raise ConfigError(f"train: --resume but {last} does not exist")
         state = load_checkpoint(last, map_location="cpu")
-        if state["config"]["model"] != config_to_dict(cfg.model):
-            raise ConfigError(f"train: the model settings differ from those of {last}; resume needs the same model")
+        detail = model_differences(state, cfg)
+        if detail:
+            raise ConfigError(f"train: the model settings differ from those of {last} ({detail}); resume needs the same model")
     elif (ckpt_dir / "last.pt").is_file():
         raise OutputError(f"train: {out} already holds a run (checkpoints/last.pt); pass --resume or another --out")
     init = init_weights(rc.init_from, cfg) if state is None and rc.init_from else None  # refused before any output

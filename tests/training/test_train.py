@@ -111,7 +111,7 @@ def test_a_finished_run_is_not_overwritten_and_resume_needs_a_checkpoint(runs, t
         train(_cfg(runs["scenes"], "train.epochs=1"), runs["full"].out_dir)
     with pytest.raises(ConfigError, match="--resume"):
         train(_cfg(runs["scenes"], "train.epochs=1"), tmp_path / "empty", resume=True)
-    with pytest.raises(ConfigError, match="model settings differ"):
+    with pytest.raises(ConfigError, match=r"model settings differ .*\(mnfs: True there, False here\)"):
         train(_cfg(runs["scenes"], "train.epochs=7", "model.mnfs=false"), runs["second"].out_dir, resume=True)
 
 
