@@ -124,18 +124,20 @@ def stereo_occlusion(depth: np.ndarray, fx: float, baseline: float) -> np.ndarra
 
 
 def _upsampled_field(rng: np.random.Generator, h: int, w: int, cell: int) -> np.ndarray:
-    """(H, W) float32 Gaussian field drawn on a `cell`-px grid and upsampled bilinearly, unit variance on average."""
+    """(H, W) float64 Gaussian field drawn on a `cell`-px grid and upsampled bilinearly, unit variance on average.
+
+    Interpolated with elementwise products and sums, never a BLAS product: a matrix product's rounding
+    (fused multiply-adds, blocking) depends on the BLAS build and its threads, and would make the field
+    differ between machines wherever `cell` is not a power of two (then the weights are not exact in binary).
+    """
     gh, gw = h // cell + 2, w // cell + 2
     g = rng.standard_normal((gh, gw), dtype=np.float32)
     y = (np.arange(h, dtype=np.float32) + 0.5) / cell
     x = (np.arange(w, dtype=np.float32) + 0.5) / cell
     y0, x0 = y.astype(np.int64), x.astype(np.int64)
-    fy, fx = (y - y0)[:, None], (x - x0)[None, :]
+    fy, fx = (y - y0)[:, None], (x - x0)[None, :]  # float64 (float32 minus int64)
     along_x = g[:, x0] * (1 - fx) + g[:, x0 + 1] * fx  # (gh, W): interpolate the grid rows first
-    weights = np.zeros((h, gh), np.float32)  # then the columns, as one (H, gh) @ (gh, W) product
-    weights[np.arange(h), y0] = 1 - fy[:, 0]
-    weights[np.arange(h), y0 + 1] = fy[:, 0]
-    out = weights @ along_x
+    out = along_x[y0] * (1 - fy) + along_x[y0 + 1] * fy  # then the columns
     # bilinear mixing lowers the variance between nodes; rescale to unit variance on average
     return out / np.float32(np.sqrt(np.mean((1 - fy) ** 2 + fy**2) * np.mean((1 - fx) ** 2 + fx**2)))
 

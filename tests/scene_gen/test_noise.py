@@ -221,3 +221,29 @@ def test_occlusion_and_edge_masks_match_brute_force_definitions():
             nbrs = [depth[a, b] for a, b in ((v, u - 1), (v, u + 1), (v - 1, u), (v + 1, u)) if 0 <= a < h and 0 <= b < w]
             assert edges[v, u] == any(abs(z - n) > np.float32(jump) * max(z, n) for n in nbrs), (v, u)
     assert hidden.any() and (~hidden & (depth > 0)).any() and edges.any()
+
+
+def test_the_correlated_field_is_the_bilinear_interpolation_of_its_grid_with_the_same_bytes_on_any_machine():
+    """The field interpolates its grid of draws (an independent interpolator agrees), and its bytes are a golden
+    value: with a BLAS matrix product they depended on the BLAS build and threads where the cell is not a power
+    of two (here 6), which this value (of the elementwise formula) would catch."""
+    import hashlib
+
+    from scipy.interpolate import RegularGridInterpolator
+
+    from scene_gen.sensor.noise import _upsampled_field
+
+    h, w, cell = 30, 50, 6
+    field = _upsampled_field(np.random.default_rng(7), h, w, cell)
+    grid = np.random.default_rng(7).standard_normal((h // cell + 2, w // cell + 2), dtype=np.float32)
+    # grid node (i, j) sits at pixel (j * cell - 0.5, i * cell - 0.5): pixel centre u is at (u + 0.5) / cell nodes
+    interp = RegularGridInterpolator((np.arange(grid.shape[0]), np.arange(grid.shape[1])), grid.astype(np.float64))
+    vv, uu = np.meshgrid((np.arange(h) + 0.5) / cell, (np.arange(w) + 0.5) / cell, indexing="ij")
+    expected = interp(np.stack([vv.ravel(), uu.ravel()], 1)).reshape(h, w)
+    scale = expected.ravel()[0] / field.ravel()[0]
+    assert field.shape == (h, w) and field.dtype == np.float64
+    np.testing.assert_allclose(field * scale, expected, rtol=1e-5, atol=1e-6)  # y, x in float32
+    # and rescaled by the variance that bilinear weights (1 - f, f) leave on average, per axis
+    fy, fx = ((np.arange(h) + 0.5) / cell) % 1, ((np.arange(w) + 0.5) / cell) % 1
+    assert scale == pytest.approx(np.sqrt(np.mean((1 - fy) ** 2 + fy**2) * np.mean((1 - fx) ** 2 + fx**2)), rel=1e-5)
+    assert hashlib.sha256(field.tobytes()).hexdigest() == "44439872314cad6f71b1df64f23ed8b7a310b6c1aa860c3b48082878b88ed5c4"
