@@ -126,9 +126,9 @@ def stereo_occlusion(depth: np.ndarray, fx: float, baseline: float) -> np.ndarra
 def _upsampled_field(rng: np.random.Generator, h: int, w: int, cell: int) -> np.ndarray:
     """(H, W) float64 Gaussian field drawn on a `cell`-px grid and upsampled bilinearly, unit variance on average.
 
-    Interpolated with elementwise products and sums, never a BLAS product: a matrix product's rounding
-    (fused multiply-adds, blocking) depends on the BLAS build and its threads, and would make the field
-    differ between machines wherever `cell` is not a power of two (then the weights are not exact in binary).
+    Interpolated with elementwise products and sums, never a BLAS product: a matrix product rounds as the
+    BLAS build does (fused multiply-adds, blocking), which made the field differ from this formula, and so
+    between machines, wherever `cell` is not a power of two (then the weights are not exact in binary).
     """
     gh, gw = h // cell + 2, w // cell + 2
     g = rng.standard_normal((gh, gw), dtype=np.float32)

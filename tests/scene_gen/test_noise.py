@@ -225,8 +225,8 @@ def test_occlusion_and_edge_masks_match_brute_force_definitions():
 
 def test_the_correlated_field_is_the_bilinear_interpolation_of_its_grid_with_the_same_bytes_on_any_machine():
     """The field interpolates its grid of draws (an independent interpolator agrees), and its bytes are a golden
-    value: with a BLAS matrix product they depended on the BLAS build and threads where the cell is not a power
-    of two (here 6), which this value (of the elementwise formula) would catch."""
+    value: with a BLAS matrix product they followed the BLAS build's rounding where the cell is not a power of
+    two (here 6; the product gave other bytes on this machine), which this value of the elementwise formula catches."""
     import hashlib
 
     from scipy.interpolate import RegularGridInterpolator
