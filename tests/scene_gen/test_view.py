@@ -161,7 +161,8 @@ def test_cameras_are_the_recorded_poses_and_their_depth_and_instances_agree_with
         ok &= d > 0
         near = ok & (np.abs(d - z) < 0.01)
         same = None if inst is None else float(np.mean(inst[v[near], u[near]] == instance[near]))
-        return near.sum() / max(ok.sum(), 1), same, np.median(np.abs(d - z)[near])
+        median = float(np.median(np.abs(d - z)[near])) if near.any() else np.nan  # none agree under a wrong pose
+        return near.sum() / max(ok.sum(), 1), same, median
 
     for i, cam in enumerate(record["cameras"]):
         path = f"/world/cameras/{cam['name']}"
